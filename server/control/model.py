@@ -1,0 +1,102 @@
+"""The controller's own model of the arm: Pinocchio on the same URDF, plus the swab.
+
+The controller never reads simulator internals; it gets joint positions and velocities and
+computes kinematics and dynamics here, exactly as it would on a real Panda.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..config import Config
+from ..sim.panda_urdf import ARM_JOINTS, HAND_BODY, panda_urdf_xml
+
+TOOL_TIP_FRAME = "tool_tip"
+
+
+@dataclass
+class ArmState:
+    """Model quantities at one joint state (world frame, tool tip)."""
+
+    tip_pos_m: np.ndarray  # (3,)
+    tip_rot: np.ndarray  # (3, 3) tool frame in world
+    jacobian: np.ndarray  # (6, 7) linear; angular, world-aligned at the tip
+    mass_matrix: np.ndarray  # (7, 7)
+    gravity_nm: np.ndarray  # (7,)
+    coriolis_nm: np.ndarray  # (7,) C(q, dq) dq
+
+
+class ArmModel:
+    """Pinocchio model of the Panda with the swab rigidly attached to the hand."""
+
+    def __init__(self, cfg: Config) -> None:
+        model = pin.buildModelFromXML(panda_urdf_xml())
+        if tuple(model.names[1:]) != ARM_JOINTS:
+            raise ValueError(f"unexpected joints in the Panda model: {list(model.names[1:])}")
+        hand = model.frames[model.getFrameId(HAND_BODY)]
+        t = cfg.tool
+        mount = hand.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, t.sensor_offset_m]))
+        from ..sim.scene import tool_inertia_diag, tool_tip_offset_m
+
+        inertia = pin.Inertia(t.mass_kg, np.array([0, 0, 0.5 * t.shaft_length_m]), np.diag(tool_inertia_diag(cfg)))
+        model.appendBodyToJoint(hand.parentJoint, inertia, mount)
+        tip = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, tool_tip_offset_m(cfg)]))
+        self.tip_frame = model.addFrame(
+            pin.Frame(TOOL_TIP_FRAME, hand.parentJoint, hand.parentFrame, tip, pin.FrameType.OP_FRAME)
+        )
+        self.sensor_frame = model.addFrame(
+            pin.Frame("ft_sensor", hand.parentJoint, hand.parentFrame, mount, pin.FrameType.OP_FRAME)
+        )
+        self.model = model
+        self.data = model.createData()
+        self.q_lower = model.lowerPositionLimit.copy()
+        self.q_upper = model.upperPositionLimit.copy()
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    def compute(self, q: np.ndarray, dq: np.ndarray) -> ArmState:
+        """Kinematics and dynamics for the torque law (one call per control tick)."""
+        m, d = self.model, self.data
+        pin.computeAllTerms(m, d, q, dq)
+        pin.updateFramePlacements(m, d)
+        jac = pin.getFrameJacobian(m, d, self.tip_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        tip = d.oMf[self.tip_frame]
+        mass = np.triu(d.M) + np.triu(d.M, 1).T
+        gravity = pin.computeGeneralizedGravity(m, d, q)
+        return ArmState(
+            tip_pos_m=tip.translation.copy(),
+            tip_rot=tip.rotation.copy(),
+            jacobian=jac.copy(),
+            mass_matrix=mass,
+            gravity_nm=gravity.copy(),
+            coriolis_nm=d.nle - gravity,
+        )
+
+    def tip_pose(self, q: np.ndarray) -> pin.SE3:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.tip_frame].copy()
+
+    def sensor_rotation(self, q: np.ndarray) -> np.ndarray:
+        """World rotation of the F/T sensor frame (for gravity compensation of the tool)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.sensor_frame].rotation.copy()
+
+    def solve_ik(self, target_pos_m: np.ndarray, target_rot: np.ndarray, q_seed: np.ndarray,
+                 iters: int = 200, tol: float = 1e-6) -> np.ndarray:
+        """Damped least-squares IK for the tool tip (used at start-up to place the arm)."""
+        q = np.array(q_seed, dtype=float)
+        target = pin.SE3(target_rot, np.asarray(target_pos_m, dtype=float))
+        for _ in range(iters):
+            pose = self.tip_pose(q)
+            err = pin.log6(pose.actInv(target)).vector
+            if np.linalg.norm(err) < tol:
+                break
+            jac = pin.computeFrameJacobian(self.model, self.data, q, self.tip_frame, pin.ReferenceFrame.LOCAL)
+            dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-6 * np.eye(6), err)
+            q = np.clip(pin.integrate(self.model, q, dq), self.q_lower, self.q_upper)
+        return q

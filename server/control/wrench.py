@@ -1,0 +1,33 @@
+"""From the raw F/T reading to the wrench the tool exerts on its surroundings.
+
+The sensor reads what the flange exerts on the tool (sensor frame, z along the tool toward
+the tip), which includes the tool's own weight. Adding the weight back, in the current
+orientation, leaves the contact wrench: force the tool presses with, and its moment about
+the sensor origin. Pressing straight along the tool axis reads a positive z force.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import Config
+
+GRAVITY_M_S2 = 9.81
+
+
+class ToolCompensation:
+    def __init__(self, cfg: Config) -> None:
+        self.mass_kg = cfg.tool.mass_kg
+        self.com_m = np.array([0.0, 0.0, 0.5 * cfg.tool.shaft_length_m])
+        self.bias = np.zeros(6)
+
+    def tare(self, raw_wrench: np.ndarray, rot_sensor_world: np.ndarray) -> None:
+        """Take the current (contact-free) reading as zero, after weight compensation."""
+        self.bias = self._unbiased(raw_wrench, rot_sensor_world)
+
+    def contact_wrench(self, raw_wrench: np.ndarray, rot_sensor_world: np.ndarray) -> np.ndarray:
+        return self._unbiased(raw_wrench, rot_sensor_world) - self.bias
+
+    def _unbiased(self, raw: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        weight = rot.T @ np.array([0.0, 0.0, -self.mass_kg * GRAVITY_M_S2])
+        return np.concatenate([raw[:3] + weight, raw[3:] + np.cross(self.com_m, weight)])

@@ -1,0 +1,110 @@
+"""Every WebSocket message, in one place (docs/protocol.md describes the same).
+
+Client -> server messages are JSON text, validated strictly here; anything else is refused
+with an ``error`` message and changes nothing. Server -> client: JSON text for control
+messages, and one binary message per video frame: a 4-byte big-endian header length, the
+UTF-8 JSON header (``FrameHeader``), then the JPEG bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+
+PROTOCOL_VERSION = 1
+
+Unit = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
+Seq = Annotated[int, Field(ge=0, le=2**53)]
+ClientTime = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class _Msg(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+    v: Literal[1] = PROTOCOL_VERSION
+
+
+class PointerMsg(_Msg):
+    """client -> server: one pointer event on the view, in normalised image coordinates."""
+
+    type: Literal["pointer"]
+    phase: Literal["down", "move", "up", "cancel"]
+    id: Annotated[int, Field(ge=-(2**31), le=2**31)]
+    u: Unit
+    v: Unit
+    seq: Seq
+    t_client_ms: ClientTime = 0.0
+
+
+class PingMsg(_Msg):
+    """client -> server: round-trip probe; answered by ``pong`` with the same ``t_client_ms``."""
+
+    type: Literal["ping"]
+    t_client_ms: ClientTime
+
+
+ClientMsg = Annotated[PointerMsg | PingMsg, Field(discriminator="type")]
+_client_adapter: TypeAdapter[PointerMsg | PingMsg] = TypeAdapter(ClientMsg)
+
+
+class ProtocolError(ValueError):
+    """A refused client message: ``code`` is machine-readable, the text says why."""
+
+    def __init__(self, code: str, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+def parse_client_message(raw: str | bytes, max_bytes: int) -> PointerMsg | PingMsg:
+    """Validate one client message or raise ``ProtocolError`` (never anything else)."""
+    if isinstance(raw, bytes):
+        raise ProtocolError("binary_not_accepted", "client messages are JSON text")
+    if len(raw.encode()) > max_bytes:
+        raise ProtocolError("too_large", f"message exceeds {max_bytes} bytes")
+    try:
+        data = json.loads(raw)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise ProtocolError("invalid_json", f"not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise ProtocolError("invalid_message", "a message is a JSON object")
+    if data.get("type") not in ("pointer", "ping"):
+        raise ProtocolError("unknown_type", f"unknown message type {str(data.get('type'))[:40]!r}")
+    try:
+        return _client_adapter.validate_python(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"][1:]) or "message"
+        raise ProtocolError("invalid_field", f"{where}: {first['msg']}") from None
+
+
+def hello(client_id: str, config: dict) -> str:
+    """server -> client, once on connect: the protocol version and the public config."""
+    return json.dumps({"type": "hello", "v": PROTOCOL_VERSION, "client_id": client_id, "config": config})
+
+
+def error(code: str, message: str) -> str:
+    """server -> client: a refused message; nothing was changed."""
+    return json.dumps({"type": "error", "v": PROTOCOL_VERSION, "code": code, "message": message})
+
+
+def pong(t_client_ms: float, t_server_s: float) -> str:
+    return json.dumps({"type": "pong", "v": PROTOCOL_VERSION, "t_client_ms": t_client_ms, "t_server_s": t_server_s})
+
+
+def input_result(seq: int, accepted: bool, reason: str) -> str:
+    """server -> client: sent only when an input did not move the reference (jump guard)."""
+    return json.dumps({"type": "input", "v": PROTOCOL_VERSION, "seq": seq, "accepted": accepted, "reason": reason})
+
+
+def frame_message(header: dict, jpeg: bytes) -> bytes:
+    """server -> client binary frame: header = {type: frame, v, id, t, seq, state}."""
+    head = json.dumps(header, separators=(",", ":")).encode()
+    return struct.pack(">I", len(head)) + head + jpeg
+
+
+def split_frame(message: bytes) -> tuple[dict, bytes]:
+    """Inverse of ``frame_message`` (for Python clients: tests, bench, scripted operators)."""
+    (n,) = struct.unpack(">I", message[:4])
+    return json.loads(message[4:4 + n]), message[4 + n:]

@@ -1,0 +1,258 @@
+"""The runtime owns robot + controller and runs the two loops.
+
+* Physics + control at 1 kHz of simulated time, paced to the wall clock, in a thread.
+* Rendering in a process of its own, fed the joint state through shared memory; its JPEG
+  frames come back on a pipe and are fanned out to every client by the ``FrameHub``.
+
+Input arrives from the web layer (another thread) through ``pointer``; it is mapped at once
+and leaves a target that the control loop reads under a lock. Data flows one way:
+input -> mapping -> controller -> robot -> state -> stream.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import threading
+import time
+from collections import OrderedDict, deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import Config
+from .control.controller import Controller, home_configuration
+from .control.model import ArmModel
+from .control.wrench import ToolCompensation
+from .mapping import InputMapper, MappedInput, ReferenceLimiter
+from .protocol import PROTOCOL_VERSION, PointerMsg, frame_message
+from .sim.renderer import SNAPSHOT_HEADER, render_main
+from .sim.robot import SimRobot
+from .stream import FrameHub
+
+log = logging.getLogger("touchteleop.runtime")
+
+SNAPSHOT_EVERY_STEPS = 5  # 200 Hz state snapshots for the renderer and the API
+MAX_CATCHUP_STEPS = 50  # past this the loop drops wall time instead of spiralling
+SNAPSHOT_RING = 256
+GL_BACKENDS = ("egl", "osmesa")
+
+
+@dataclass
+class Stroke:
+    """The one pointer that may move the robot: first finger down wins until it lifts."""
+
+    client_id: str
+    pointer_id: int
+
+
+class Runtime:
+    def __init__(self, cfg: Config) -> None:
+        self.cfg = cfg
+        self.dt_s = cfg.sim.timestep_s
+        self.arm = ArmModel(cfg)
+        q0 = home_configuration(cfg, self.arm)
+        self.robot = SimRobot(cfg, q0)
+        self.controller = Controller(cfg, self.arm, q0)
+        self.compensation = ToolCompensation(cfg)
+        self.mapper = InputMapper(cfg)
+        tip0 = self.arm.tip_pose(q0).translation
+        self.limiter = ReferenceLimiter(cfg.mapping, tip0[:2])
+        self.frames = FrameHub()
+
+        self._lock = threading.Lock()
+        self._target_xy = tip0[:2].copy()
+        self._input_seq = 0
+        self._stroke: Stroke | None = None
+        self._state: dict = {}
+        self._snapshots: OrderedDict[int, dict] = OrderedDict()
+        self._snapshot_id = 0
+        self._tip_xy = tip0[:2].copy()
+        self._rtf_window: deque[tuple[float, float]] = deque(maxlen=200)
+
+        ctx = mp.get_context("spawn")
+        self._ctx = ctx
+        self._shared = ctx.Array("d", SNAPSHOT_HEADER + self.robot.model.nq)
+        self._stop = threading.Event()
+        self._render_stop = ctx.Event()
+        self._threads: list[threading.Thread] = []
+        self._render_proc: mp.process.BaseProcess | None = None
+        self.render_backend: str | None = None
+        self.render_error: str | None = None
+        self.render_ms = 0.0
+        self.encode_ms = 0.0
+        self.frames_rendered = 0
+        self._publish_snapshot(self.robot.read(), tip0, tip0)
+
+    # ----- lifecycle -------------------------------------------------------------------
+    def start(self) -> None:
+        self._threads = [
+            threading.Thread(target=self._physics_loop, name="physics", daemon=True),
+            threading.Thread(target=self._frame_loop, name="frames", daemon=True),
+        ]
+        for t in self._threads:
+            t.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._render_stop.set()
+        for t in self._threads:
+            t.join(timeout=3)
+        if self._render_proc is not None:
+            self._render_proc.join(timeout=3)
+            if self._render_proc.is_alive():
+                self._render_proc.kill()
+
+    # ----- input side (called from the web layer) ---------------------------------------
+    def pointer(self, client_id: str, msg: PointerMsg) -> MappedInput | None:
+        """Apply one pointer event; returns the mapping outcome, or None if it was ignored."""
+        with self._lock:
+            stroke = self._stroke
+            if msg.phase == "down":
+                if stroke is not None and stroke != Stroke(client_id, msg.id):
+                    return None  # a second finger never moves the robot
+                self._stroke = Stroke(client_id, msg.id)
+            elif stroke != Stroke(client_id, msg.id):
+                return None
+            elif msg.phase in ("up", "cancel"):
+                self._stroke = None
+                self._input_seq = msg.seq
+                return None
+            result = self.mapper.map(msg.u, msg.v, self._tip_xy)
+            if result.accepted:
+                self._target_xy = result.point_xy_m
+            self._input_seq = msg.seq
+            return result
+
+    def release(self, client_id: str) -> None:
+        """A client went away: end its stroke (the reference stays where it is)."""
+        with self._lock:
+            if self._stroke is not None and self._stroke.client_id == client_id:
+                self._stroke = None
+
+    # ----- state ------------------------------------------------------------------------
+    def state(self) -> dict:
+        with self._lock:
+            return dict(self._state)
+
+    def public_config(self) -> dict:
+        cam = self.mapper.camera
+        c = self.cfg
+        return {
+            "protocol": PROTOCOL_VERSION,
+            "camera": {
+                "width": c.camera.width, "height": c.camera.height, "fovy_deg": c.camera.fovy_deg,
+                "pos": cam.pos.tolist(), "xmat": cam.rot.reshape(-1).tolist(),
+            },
+            "surface": {"type": c.surface.type, "height_m": c.surface.height_m,
+                        "center_xy_m": list(c.surface.center_xy_m), "size_xy_m": list(c.surface.size_xy_m)},
+            "workspace": c.workspace.model_dump(),
+            "mapping": c.mapping.model_dump(),
+            "d_max": c.mapping.d_max_m,
+            "render": c.render.model_dump(),
+        }
+
+    # ----- physics ----------------------------------------------------------------------
+    def _physics_loop(self) -> None:
+        steps = 0
+        t0 = time.perf_counter()
+        while not self._stop.is_set():
+            due = int((time.perf_counter() - t0) / self.dt_s)
+            if due <= steps:
+                time.sleep(max(0.0, (steps + 1) * self.dt_s - (time.perf_counter() - t0)))
+                continue
+            if due - steps > MAX_CATCHUP_STEPS:
+                t0 += (due - steps - MAX_CATCHUP_STEPS) * self.dt_s
+                due = steps + MAX_CATCHUP_STEPS
+            for _ in range(due - steps):
+                self._tick(steps)
+                steps += 1
+
+    def _tick(self, step: int) -> None:
+        state = self.robot.read()
+        with self._lock:
+            target = self._target_xy
+        ref_xy = self.limiter.step(target, self.dt_s)
+        out = self.controller.step(state, ref_xy)
+        self.robot.command(out.tau_nm)
+        self.robot.advance()
+        if step % SNAPSHOT_EVERY_STEPS == 0:
+            self._publish_snapshot(state, out.tip_pos_m, out.ref_pos_m, out.tau_nm)
+
+    def _publish_snapshot(self, state, tip_pos: np.ndarray, ref: np.ndarray, tau: np.ndarray | None = None) -> None:
+        rot = self.arm.sensor_rotation(state.q_rad)
+        wrench = self.compensation.contact_wrench(state.wrench_sensor, rot)
+        now = time.perf_counter()
+        self._rtf_window.append((now, state.t_s))
+        (w0, s0), (w1, s1) = self._rtf_window[0], self._rtf_window[-1]
+        rtf = (s1 - s0) / (w1 - w0) if w1 > w0 else 1.0
+        with self._lock:
+            self._snapshot_id += 1
+            sid = self._snapshot_id
+            self._tip_xy = tip_pos[:2].copy()
+            snap = {
+                "t": round(state.t_s, 4),
+                "ee": [round(float(x), 5) for x in tip_pos],
+                "ref": [round(float(x), 5) for x in ref],
+                "target": [round(float(x), 5) for x in self._target_xy],
+                "normal_force": round(float(wrench[2]), 3),
+                "wrench": [round(float(x), 3) for x in wrench],
+                "mode": "free",
+                "operator": self._stroke is not None,
+                "seq": self._input_seq,
+                "rtf": round(rtf, 3),
+                "tau": [round(float(x), 2) for x in tau] if tau is not None else None,
+            }
+            self._state = snap
+            self._snapshots[sid] = snap
+            while len(self._snapshots) > SNAPSHOT_RING:
+                self._snapshots.popitem(last=False)
+        qpos = self.robot.qpos()
+        with self._shared.get_lock():
+            arr = np.frombuffer(self._shared.get_obj(), dtype=np.float64)
+            arr[0], arr[1] = sid, state.t_s
+            arr[SNAPSHOT_HEADER:] = qpos
+
+    # ----- frames -----------------------------------------------------------------------
+    def _frame_loop(self) -> None:
+        for backend in GL_BACKENDS:
+            recv, send = self._ctx.Pipe(duplex=False)
+            proc = self._ctx.Process(
+                target=render_main, name="render", daemon=True,
+                args=(self.cfg.model_dump_json(), self._shared, send, self._render_stop, backend),
+            )
+            proc.start()
+            send.close()
+            self._render_proc = proc
+            try:
+                kind, *rest = recv.recv()
+            except EOFError:
+                kind, rest = "error", ["render process exited"]
+            if kind == "ready":
+                self.render_backend = backend
+                log.info("rendering with MUJOCO_GL=%s", backend)
+                self._receive_frames(recv)
+                return
+            log.warning("renderer with MUJOCO_GL=%s failed: %s", backend, rest[0])
+            self.render_error = rest[0]
+            proc.join(timeout=3)
+        log.error("no off-screen renderer: install Mesa's EGL (libegl1) or OSMesa (libosmesa6): %s",
+                  self.render_error)
+
+    def _receive_frames(self, recv) -> None:
+        while not self._stop.is_set():
+            if not recv.poll(0.5):
+                continue
+            try:
+                _, sid, render_ms, encode_ms, jpeg = recv.recv()
+            except (EOFError, OSError):
+                return
+            with self._lock:
+                state = self._snapshots.get(sid)
+            if state is None:
+                continue
+            self.frames_rendered += 1
+            self.render_ms, self.encode_ms = render_ms, encode_ms
+            header = {"type": "frame", "v": PROTOCOL_VERSION, "id": self.frames_rendered,
+                      "t": state["t"], "seq": state["seq"], "state": state}
+            self.frames.publish_threadsafe(self.frames_rendered, frame_message(header, jpeg))
