@@ -56,7 +56,9 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
     @app.get("/healthz")
     async def healthz() -> dict:
         return {"ok": True, "frames": rt.frames_rendered, "renderer": rt.render_backend,
-                "render_error": rt.render_error}
+                "render_error": rt.render_error, "render_ms": round(rt.render_ms, 2),
+                "encode_ms": round(rt.encode_ms, 2), "rtf": rt.state().get("rtf"),
+                "clients": len(rt.frames.channels)}
 
     @app.websocket("/ws")
     async def ws_endpoint(ws: WebSocket) -> None:

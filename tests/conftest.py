@@ -1,0 +1,82 @@
+"""Shared fixtures: a real console server on a free port, started and stopped by the tests."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from collections.abc import Iterator
+
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def get_json(url: str, timeout: float = 5.0):
+    with urllib.request.urlopen(url, timeout=timeout) as r:
+        return json.loads(r.read())
+
+
+class ServerHandle:
+    def __init__(self, proc: subprocess.Popen, port: int) -> None:
+        self.proc = proc
+        self.port = port
+        self.url = f"http://127.0.0.1:{port}"
+        self.ws_url = f"ws://127.0.0.1:{port}/ws"
+
+    def state(self) -> dict:
+        return get_json(self.url + "/api/state")
+
+    def config(self) -> dict:
+        return get_json(self.url + "/api/config")
+
+
+@contextlib.contextmanager
+def launch_server(*overrides: str, wait_frames: bool = True, timeout_s: float = 60.0) -> Iterator[ServerHandle]:
+    """Run ``touchteleop serve`` in a subprocess until it answers (and renders), then stop it."""
+    port = free_port()
+    cmd = [sys.executable, "-m", "touchteleop", "serve", "--port", str(port), "--log-level", "warning"]
+    for item in overrides:
+        cmd += ["--set", item]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    handle = ServerHandle(proc, port)
+    try:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            if proc.poll() is not None:
+                raise RuntimeError(f"server exited early:\n{proc.stdout.read()}")
+            try:
+                health = get_json(handle.url + "/healthz", timeout=1.0)
+                if not wait_frames or health.get("frames", 0) > 0:
+                    break
+            except OSError:
+                pass
+            if time.monotonic() > deadline:
+                raise RuntimeError("server did not come up in time")
+            time.sleep(0.2)
+        yield handle
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture(scope="session")
+def server() -> Iterator[ServerHandle]:
+    """One console on the default configuration, shared by the tests that only read or steer."""
+    with launch_server() as handle:
+        yield handle
