@@ -1,0 +1,169 @@
+"""End to end in headless Chromium: a finger on the picture drives the swab over the surface."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from browser import CHROMIUM_ARGS, ImageCamera, Touch, chromium_path
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+
+TABLET = {"width": 1180, "height": 820}
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with playwright_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium_path(), headless=True, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser, server):
+    ctx = browser.new_context(viewport=TABLET, has_touch=True)
+    pg = ctx.new_page()
+    pg.goto(server.url + "/")
+    pg.wait_for_function("Number(document.querySelector('[data-testid=view]').dataset.frameId) > 3", timeout=30000)
+    yield pg
+    ctx.close()
+
+
+def view_box(page) -> dict:
+    return page.locator("[data-testid=view]").bounding_box()
+
+
+def to_page(box: dict, uv) -> tuple[float, float]:
+    return box["x"] + uv[0] * box["width"], box["y"] + uv[1] * box["height"]
+
+
+def to_uv(box: dict, xy) -> tuple[float, float]:
+    return (xy[0] - box["x"]) / box["width"], (xy[1] - box["y"]) / box["height"]
+
+
+def wait_settled(server, target_xy, tol_m: float, timeout_s: float = 8.0) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while True:
+        st = server.state()
+        if np.linalg.norm(np.array(st["ee"][:2]) - target_xy) < tol_m or time.monotonic() > deadline:
+            return st
+        time.sleep(0.1)
+
+
+def test_view_is_the_camera_image(page, server):
+    cfg = server.config()["camera"]
+    box = view_box(page)
+    assert box["width"] / box["height"] == pytest.approx(cfg["width"] / cfg["height"], rel=0.01)
+    assert page.locator("[data-testid=connection]").inner_text() == "connected"
+
+
+def test_touch_drag_moves_the_tool_to_the_finger(page, server):
+    cfg = server.config()
+    cam = ImageCamera(cfg["camera"])
+    z = cfg["surface"]["height_m"]
+    box = view_box(page)
+    ee0 = np.array(server.state()["ee"])
+    start = to_page(box, cam.project(ee0))
+    goal_world = ee0[:2] + np.array([-0.06, 0.08])  # 10 cm away on the surface
+    goal = to_page(box, cam.project([goal_world[0], goal_world[1], z]))
+
+    touch = Touch(page)
+    touch.start([(start[0], start[1], 1)])
+    steps = 40
+    followed = []
+    for k in range(1, steps + 1):
+        x = start[0] + (goal[0] - start[0]) * k / steps
+        y = start[1] + (goal[1] - start[1]) * k / steps
+        touch.move([(x, y, 1)])
+        time.sleep(0.05)
+        if k % 10 == 0:
+            time.sleep(0.3)  # let the tool catch up so the jump guard never trips
+            expected = cam.surface_point(*to_uv(box, (x, y)), z)
+            followed.append(np.linalg.norm(np.array(server.state()["target"]) - expected))
+    touch.end()
+
+    expected = cam.surface_point(*to_uv(box, goal), z)
+    st = wait_settled(server, expected, 0.002)
+    assert max(followed) < 1e-3, f"reference off the collocated points by {max(followed) * 1e3:.2f} mm"
+    assert np.linalg.norm(np.array(st["ref"][:2]) - expected) < 1e-3
+    assert np.linalg.norm(np.array(st["ee"][:2]) - expected) < 5e-3
+    assert st["operator"] is False  # the finger is up
+
+
+def test_touch_far_from_the_tool_does_not_move_it(page, server):
+    cfg = server.config()
+    cam = ImageCamera(cfg["camera"])
+    z = cfg["surface"]["height_m"]
+    box = view_box(page)
+    before = server.state()
+    ee = np.array(before["ee"])
+    far_world = ee[:2] + np.array([0.0, -0.2 if ee[1] > 0 else 0.2])  # 20 cm > d_max
+    far = to_page(box, cam.project([far_world[0], far_world[1], z]))
+    touch = Touch(page)
+    touch.start([(far[0], far[1], 1)])
+    for k in range(5):
+        touch.move([(far[0] + 3 * k, far[1], 1)])
+        time.sleep(0.05)
+    touch.end()
+    time.sleep(0.5)
+    after = server.state()
+    assert after["target"] == pytest.approx(before["target"], abs=1e-6)
+    assert np.linalg.norm(np.array(after["ee"][:2]) - ee[:2]) < 2e-3
+    page.wait_for_function("document.getElementById('toast').classList.contains('show')", timeout=3000)
+
+
+def test_second_finger_never_moves_the_robot(page, server):
+    cfg = server.config()
+    cam = ImageCamera(cfg["camera"])
+    z = cfg["surface"]["height_m"]
+    box = view_box(page)
+    ee = np.array(server.state()["ee"])
+    first = to_page(box, cam.project(ee))
+    second_world = ee[:2] + np.array([0.05, 0.0])
+    second = to_page(box, cam.project([second_world[0], second_world[1], z]))
+    touch = Touch(page)
+    touch.start([(first[0], first[1], 1)])
+    time.sleep(0.2)
+    held = np.array(server.state()["target"])
+    touch.start([(first[0], first[1], 1), (second[0], second[1], 2)])
+    for k in range(1, 8):
+        touch.move([(first[0], first[1], 1), (second[0] + 4 * k, second[1] + 4 * k, 2)])
+        time.sleep(0.05)
+    time.sleep(0.3)
+    assert np.array(server.state()["target"]) == pytest.approx(held, abs=1e-6)
+    touch.end()
+
+
+def test_mouse_drag_works_too(browser, server):
+    ctx = browser.new_context(viewport=TABLET)
+    page = ctx.new_page()
+    page.goto(server.url + "/")
+    page.wait_for_function("Number(document.querySelector('[data-testid=view]').dataset.frameId) > 3", timeout=30000)
+    cfg = server.config()
+    cam = ImageCamera(cfg["camera"])
+    z = cfg["surface"]["height_m"]
+    box = view_box(page)
+    ee = np.array(server.state()["ee"])
+    start = to_page(box, cam.project(ee))
+    goal_world = ee[:2] + np.array([0.04, 0.0])
+    goal = to_page(box, cam.project([goal_world[0], goal_world[1], z]))
+    page.mouse.move(*start)
+    page.mouse.down()
+    page.mouse.move(*goal, steps=15)
+    page.mouse.up()
+    expected = cam.surface_point(*to_uv(box, goal), z)
+    st = wait_settled(server, expected, 0.005)
+    assert np.linalg.norm(np.array(st["target"]) - expected) < 1e-3
+    assert np.linalg.norm(np.array(st["ee"][:2]) - expected) < 5e-3
+    ctx.close()
+
+
+def test_frames_keep_arriving(page):
+    shown = lambda: int(page.locator("[data-testid=view]").get_attribute("data-frames-shown"))  # noqa: E731
+    first = shown()
+    time.sleep(3.0)
+    last = shown()
+    assert (last - first) / 3.0 >= 10.0

@@ -1,0 +1,55 @@
+// The WebSocket link: connect, decode messages, reconnect with back-off.
+// Binary frame: 4-byte big-endian header length, JSON header, JPEG bytes (docs/protocol.md).
+
+export const PROTOCOL_VERSION = 1;
+
+export class Connection {
+  constructor({ onOpen, onHello, onFrame, onMessage, onStatus }) {
+    this.handlers = { onOpen, onHello, onFrame, onMessage, onStatus };
+    this.ws = null;
+    this.backoffMs = 500;
+    this.connect();
+  }
+
+  get open() {
+    return this.ws !== null && this.ws.readyState === WebSocket.OPEN;
+  }
+
+  connect() {
+    const scheme = location.protocol === "https:" ? "wss" : "ws";
+    const ws = new WebSocket(`${scheme}://${location.host}/ws${location.search}`);
+    ws.binaryType = "arraybuffer";
+    this.ws = ws;
+    this.handlers.onStatus("connecting");
+    ws.onopen = () => {
+      this.backoffMs = 500;
+      this.handlers.onStatus("connected");
+      this.handlers.onOpen?.();
+    };
+    ws.onmessage = (ev) => this.dispatch(ev.data);
+    ws.onclose = () => {
+      this.handlers.onStatus("reconnecting");
+      setTimeout(() => this.connect(), this.backoffMs);
+      this.backoffMs = Math.min(this.backoffMs * 2, 5000);
+    };
+  }
+
+  dispatch(data) {
+    if (typeof data === "string") {
+      const msg = JSON.parse(data);
+      if (msg.type === "hello") this.handlers.onHello(msg);
+      else this.handlers.onMessage(msg);
+      return;
+    }
+    const view = new DataView(data);
+    const n = view.getUint32(0, false);
+    const header = JSON.parse(new TextDecoder().decode(new Uint8Array(data, 4, n)));
+    this.handlers.onFrame(header, new Blob([new Uint8Array(data, 4 + n)], { type: "image/jpeg" }));
+  }
+
+  send(msg) {
+    if (!this.open) return false;
+    this.ws.send(JSON.stringify({ v: PROTOCOL_VERSION, ...msg }));
+    return true;
+  }
+}

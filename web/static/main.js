@@ -1,0 +1,122 @@
+// The console page: live view, overlays, touch input and the HUD.
+
+import { Camera } from "./camera.js";
+import { Connection } from "./connection.js";
+import { PointerInput } from "./input.js";
+import { Overlay } from "./overlay.js";
+
+const $ = (id) => document.getElementById(id);
+const view = $("view");
+const frameCanvas = $("frame");
+const frameCtx = frameCanvas.getContext("2d");
+const overlay = new Overlay($("overlay"));
+
+let config = null;
+let pendingFrame = null; // latest undecoded frame: decoding never queues
+let decoding = false;
+let lastSeq = 0;
+const frameTimes = [];
+let toastTimer = null;
+
+function fitView() {
+  if (!config) return;
+  const stage = $("stage").getBoundingClientRect();
+  const aspect = config.camera.width / config.camera.height;
+  let w = stage.width;
+  let h = w / aspect;
+  if (h > stage.height) {
+    h = stage.height;
+    w = h * aspect;
+  }
+  view.style.width = `${w}px`;
+  view.style.height = `${h}px`;
+  overlay.resize(w, h);
+}
+
+function setConfig(cfg) {
+  config = cfg;
+  frameCanvas.width = cfg.camera.width;
+  frameCanvas.height = cfg.camera.height;
+  overlay.setConfig(cfg, new Camera(cfg.camera));
+  fitView();
+}
+
+function showToast(text) {
+  const t = $("toast");
+  t.textContent = text;
+  t.classList.add("show");
+  clearTimeout(toastTimer);
+  toastTimer = setTimeout(() => t.classList.remove("show"), 1800);
+}
+
+function setStatus(status) {
+  const el = $("conn");
+  el.textContent = status;
+  el.className = `pill ${status === "connected" ? "pill-ok" : "pill-wait"}`;
+  view.dataset.connection = status;
+}
+
+function updateHud(state) {
+  $("mode").textContent = state.mode ?? "—";
+  const f = state.normal_force ?? 0;
+  const target = state.target_force ?? 5;
+  const full = Math.max(2 * target, 1);
+  $("force-bar").style.width = `${Math.min(100, (100 * Math.max(0, f)) / full)}%`;
+  $("force-target").style.left = `${(100 * target) / full}%`;
+  $("force-text").textContent = `${f.toFixed(1)} / ${target.toFixed(1)} N`;
+  $("kest").textContent = state.k_est ? `k̂ ${(state.k_est / 1000).toFixed(2)} kN/m` : "";
+}
+
+async function decodeLoop() {
+  decoding = true;
+  while (pendingFrame) {
+    const { header, blob } = pendingFrame;
+    pendingFrame = null;
+    try {
+      const bitmap = await createImageBitmap(blob);
+      frameCtx.drawImage(bitmap, 0, 0, frameCanvas.width, frameCanvas.height);
+      bitmap.close();
+    } catch {
+      continue;
+    }
+    onFrameShown(header);
+  }
+  decoding = false;
+}
+
+function onFrameShown(header) {
+  const now = performance.now();
+  frameTimes.push(now);
+  while (frameTimes.length && now - frameTimes[0] > 1000) frameTimes.shift();
+  $("fps").textContent = `${frameTimes.length} fps`;
+  view.dataset.frameId = header.id;
+  view.dataset.framesShown = Number(view.dataset.framesShown || 0) + 1;
+  overlay.setState(header.state);
+  updateHud(header.state);
+  if (header.seq > lastSeq) {
+    lastSeq = header.seq;
+    const ms = input.latencyFor(header.seq);
+    if (ms !== null) $("latency").textContent = `${Math.round(ms)} ms`;
+  }
+}
+
+const conn = new Connection({
+  onStatus: setStatus,
+  onHello: (msg) => setConfig(msg.config),
+  onFrame: (header, blob) => {
+    pendingFrame = { header, blob };
+    if (!decoding) decodeLoop();
+  },
+  onMessage: (msg) => {
+    if (msg.type === "input" && !msg.accepted) showToast("Touch closer to the tool");
+    else if (msg.type === "error") console.warn("server refused a message:", msg.code, msg.message);
+  },
+});
+
+const input = new PointerInput(view, {
+  send: (msg) => conn.send(msg),
+  onFinger: (uv) => overlay.setFinger(uv),
+});
+
+window.addEventListener("resize", fitView);
+window.addEventListener("orientationchange", fitView);
