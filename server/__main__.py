@@ -9,29 +9,50 @@ import sys
 
 from .config import Config, load_config
 
-WS_MAX_BYTES = 64 * 1024  # larger WebSocket messages close that connection (code 1009)
+# CLI flag -> config key, for the flags that are shorthands of config values.
+SERVE_FLAGS = {
+    "host": "server.host", "port": "server.port", "certfile": "server.certfile", "keyfile": "server.keyfile",
+    "link_delay_ms": ("link.input_delay_ms", "link.output_delay_ms"),
+    "link_jitter_ms": ("link.input_jitter_ms", "link.output_jitter_ms"),
+    "link_loss": ("link.input_loss", "link.output_loss"),
+}
 
 
 def _config(args: argparse.Namespace) -> Config:
     overrides = list(args.set or [])
-    if getattr(args, "host", None) is not None:
-        overrides.append(f"server.host={args.host}")
-    if getattr(args, "port", None) is not None:
-        overrides.append(f"server.port={args.port}")
+    for flag, keys in SERVE_FLAGS.items():
+        value = getattr(args, flag, None)
+        if value is not None:
+            overrides += [f"{k}={value}" for k in ((keys,) if isinstance(keys, str) else keys)]
+    if getattr(args, "spectators", False):
+        overrides.append("server.spectators_without_token=true")
     return load_config(args.config, overrides)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
+    import os
+
     import uvicorn
 
+    from .access import TOKEN_ENV, RedactTokens, make_token
     from .app import create_app
 
     cfg = _config(args)
+    token = args.token or cfg.server.token or os.environ.get(TOKEN_ENV) or make_token()
+    cfg.server.token = token
+    if bool(cfg.server.certfile) != bool(cfg.server.keyfile):
+        raise ValueError("TLS needs both --certfile and --keyfile")
     app = create_app(cfg)
     host = cfg.server.host
     shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
-    print(f"touchteleop console: http://{shown}:{cfg.server.port}/", flush=True)
-    uvicorn.run(app, host=host, port=cfg.server.port, log_level=args.log_level, ws_max_size=WS_MAX_BYTES)
+    scheme = "https" if cfg.server.certfile else "http"
+    print(f"touchteleop console: {scheme}://{shown}:{cfg.server.port}/?token={token}", flush=True)
+    for name in ("uvicorn.access", "uvicorn.error", "touchteleop"):
+        logging.getLogger(name).addFilter(RedactTokens())
+    uvicorn.run(
+        app, host=host, port=cfg.server.port, log_level=args.log_level, ws_max_size=cfg.server.ws_max_bytes,
+        ssl_certfile=cfg.server.certfile or None, ssl_keyfile=cfg.server.keyfile or None,
+    )
     return 0
 
 
@@ -54,6 +75,13 @@ def build_parser() -> argparse.ArgumentParser:
     common(serve)
     serve.add_argument("--host", help="bind address (default 127.0.0.1)")
     serve.add_argument("--port", type=int, help="port (default 8000)")
+    serve.add_argument("--token", help="access token (else $TOUCHTELEOP_TOKEN, else a random one)")
+    serve.add_argument("--spectators", action="store_true", help="let clients without the token watch read-only")
+    serve.add_argument("--certfile", help="TLS certificate (PEM) to serve https/wss")
+    serve.add_argument("--keyfile", help="TLS private key (PEM)")
+    serve.add_argument("--link-delay-ms", type=float, help="simulated one-way delay, both directions")
+    serve.add_argument("--link-jitter-ms", type=float, help="simulated jitter (uniform +-), both directions")
+    serve.add_argument("--link-loss", type=float, help="simulated loss probability, both directions")
     serve.add_argument("--log-level", default="info", choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=cmd_serve)
 

@@ -1,33 +1,87 @@
-"""FastAPI app factory: the page, the REST API and the WebSocket.
+"""FastAPI app factory: the page, the REST API and the WebSocket, behind the access token.
 
-The web layer only validates, routes and serialises: mapping and control live in the
-runtime, and the page knows nothing of MuJoCo.
+The web layer validates, authorises and routes; mapping and control live in the runtime,
+and the page knows nothing of MuJoCo. Every refusal gets a clear error back and is logged
+once per client and kind, never per message.
 """
 
 from __future__ import annotations
 
 import asyncio
 import logging
+import random
+import re
+import time
 import uuid
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import FastAPI, WebSocket, WebSocketDisconnect
-from fastapi.responses import FileResponse, JSONResponse
-from fastapi.staticfiles import StaticFiles
+from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, PlainTextResponse, RedirectResponse, Response
 
 from . import protocol
+from .access import COOKIE, Access, AccessPolicy, origin_allowed
 from .config import Config
+from .link import DelayLine
+from .metrics import Metrics
+from .ratelimit import TokenBucket
 from .runtime import Runtime
+from .safety import SafetyMode
+from .session import Client, Session, SessionError
+from .stream import ClientChannel
 
 log = logging.getLogger("touchteleop.app")
 DEFAULT_STATIC = Path(__file__).resolve().parent.parent / "web" / "static"
+OPEN_PATHS = ("/healthz",)
+CLIENT_KEY = re.compile(r"^[A-Za-z0-9_-]{8,64}$")
+WS_UNAUTHORIZED = 4401
+WS_TRY_LATER = 1013
+WS_POLICY = 1008
+
+DENIED_PAGE = """<!doctype html><meta charset=utf-8><meta name=viewport content="width=device-width">
+<title>touchteleop: access token needed</title>
+<body style="font-family:system-ui;background:#111418;color:#e8ecef;padding:2em;max-width:40em">
+<h1>Access token needed</h1>
+<p>Open the console with the URL the server printed when it started
+(<code>http://host:port/?token=…</code>). The page keeps the token in a cookie afterwards.</p>
+"""
+
+
+class Connection:
+    """One WebSocket client: its identity, outgoing channel and refusal bookkeeping."""
+
+    def __init__(self, client: Client, channel: ClientChannel, bucket: TokenBucket) -> None:
+        self.client = client
+        self.channel = channel
+        self.bucket = bucket
+        self.logged: set[str] = set()
+        self.limited = False
 
 
 def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
     """Build the console app; the runtime starts and stops with the app's lifespan."""
+    if not cfg.server.token:
+        raise ValueError("create_app needs cfg.server.token (the CLI makes one)")
     rt = runtime or Runtime(cfg)
     static_dir = Path(cfg.server.static_dir) if cfg.server.static_dir else DEFAULT_STATIC
+    policy = AccessPolicy(cfg.server.token, cfg.server.spectators_without_token)
+    session = Session(cfg.safety)
+    metrics = Metrics()
+    connections: dict[str, Connection] = {}
+    rng = random.Random(cfg.link.seed)
+    pending_inputs: dict[int, float] = {}  # input seq -> receipt time, for the latency histogram
+
+    def on_frame_sent(channel: ClientChannel, frame_id: int) -> None:
+        metrics.frames_sent += 1
+        op = connections.get(session.operator_id or "")
+        if op is None or op.channel is not channel or not pending_inputs:
+            return
+        seq = rt.frame_seq(frame_id)
+        now = time.monotonic()
+        for s in [s for s in pending_inputs if s <= seq]:
+            metrics.input_to_frame.observe(now - pending_inputs.pop(s))
+
+    rt.frames.on_sent = on_frame_sent
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
@@ -39,59 +93,255 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
     app = FastAPI(title="touchteleop", lifespan=lifespan)
     app.state.runtime = rt
 
+    def access_of(request: Request | WebSocket) -> Access:
+        return policy.check(policy.presented(request.headers, request.cookies, request.query_params))
+
+    @app.middleware("http")
+    async def require_token(request: Request, call_next) -> Response:
+        if request.url.path in OPEN_PATHS:
+            return await call_next(request)
+        access = access_of(request)
+        if access is Access.DENIED:
+            metrics.refusals["unauthorized"] += 1
+            if request.url.path == "/":
+                return HTMLResponse(DENIED_PAGE, status_code=401)
+            return JSONResponse({"error": "unauthorized", "message": "access token required"}, status_code=401)
+        request.state.access = access
+        if request.url.path == "/" and "token" in request.query_params and access is Access.FULL:
+            # Keep the token in a cookie and take it out of the address bar and history.
+            response = RedirectResponse("/", status_code=303)
+            response.set_cookie(COOKIE, request.query_params["token"], httponly=True, samesite="strict",
+                                secure=request.url.scheme == "https")
+            return response
+        return await call_next(request)
+
     @app.get("/", include_in_schema=False)
     async def index() -> FileResponse:
         return FileResponse(static_dir / "index.html", headers={"Cache-Control": "no-cache"})
 
+    @app.get("/static/{name}", include_in_schema=False)
+    async def static(name: str) -> FileResponse:
+        path = (static_dir / name).resolve()
+        if path.parent != static_dir.resolve() or not path.is_file():
+            return JSONResponse({"error": "not_found"}, status_code=404)
+        return FileResponse(path, headers={"Cache-Control": "no-cache"})
+
     @app.get("/api/state")
     async def api_state() -> JSONResponse:
-        """Latest robot state: sim time, tool tip, reference, force, mode."""
-        return JSONResponse(rt.state())
+        """Latest robot state: sim time, tool tip, reference, force, mode, safety."""
+        return JSONResponse(rt.state() | {"operator": session.operator_id is not None})
 
     @app.get("/api/config")
     async def api_config() -> JSONResponse:
         """Camera model, surface, workspace and mapping: what a client needs to draw overlays."""
         return JSONResponse(rt.public_config())
 
+    @app.get("/api/session")
+    async def api_session() -> JSONResponse:
+        """Who holds control and who is watching."""
+        return JSONResponse(session.describe())
+
+    @app.post("/api/estop")
+    async def api_estop(request: Request) -> JSONResponse:
+        """Emergency stop: no motion, force off, tool lifted, until a re-arm."""
+        if request.state.access is not Access.FULL and not cfg.safety.spectator_estop:
+            return JSONResponse({"error": "read_only"}, status_code=403)
+        rt.supervisor.estop("api")
+        broadcast_session()
+        return JSONResponse({"ok": True, "safety": SafetyMode.ESTOP.value})
+
+    @app.post("/api/rearm")
+    async def api_rearm(request: Request) -> JSONResponse:
+        """Clear the emergency stop (needs the access token)."""
+        if request.state.access is not Access.FULL:
+            return JSONResponse({"error": "read_only"}, status_code=403)
+        rt.supervisor.rearm()
+        broadcast_session()
+        return JSONResponse({"ok": True})
+
     @app.get("/healthz")
     async def healthz() -> dict:
         return {"ok": True, "frames": rt.frames_rendered, "renderer": rt.render_backend,
                 "render_error": rt.render_error, "render_ms": round(rt.render_ms, 2),
                 "encode_ms": round(rt.encode_ms, 2), "rtf": rt.state().get("rtf"),
-                "clients": len(rt.frames.channels)}
+                "clients": len(connections)}
+
+    @app.get("/metrics", response_class=PlainTextResponse)
+    async def prometheus() -> str:
+        st = rt.state()
+        gauges = {"fps": round(rt.fps(), 2), "real_time_factor": st.get("rtf", 0.0), "clients": len(connections),
+                  "frames_rendered_total": rt.frames_rendered, "normal_force_newtons": st.get("normal_force", 0.0),
+                  "operator_present": int(session.operator_id is not None)}
+        labels = {"mode": str(st.get("mode")), "safety": str(st.get("safety"))}
+        return metrics.render(gauges, labels)
+
+    # ----- WebSocket ----------------------------------------------------------------------
+    def role_of(conn: Connection) -> str:
+        if session.is_operator(conn.client.id):
+            return "operator"
+        return "spectator" if conn.client.access is Access.FULL else "viewer"
+
+    def broadcast_session() -> None:
+        state = session.describe() | {"estop": rt.supervisor.evaluate(time.monotonic()) is SafetyMode.ESTOP}
+        for conn in connections.values():
+            conn.channel.send_text(protocol.session(state, conn.client.id, role_of(conn)))
+
+    def refuse(conn: Connection, code: str, message: str) -> None:
+        metrics.refusals[code] += 1
+        conn.channel.send_text(protocol.error(code, message))
+        if code not in conn.logged:
+            conn.logged.add(code)
+            log.warning("client %s: refused (%s): %s", conn.client.label, code, message)
+
+    def operator_gone(conn: Connection) -> None:
+        """Hidden page or closed socket: hold at once; the release timer starts now."""
+        if session.is_operator(conn.client.id):
+            rt.supervisor.operator_seen(time.monotonic() - cfg.safety.heartbeat_timeout_s)
+            rt.release(conn.client.id)
+
+    def apply_pointer(item: tuple[Connection, protocol.PointerMsg]) -> None:
+        conn, msg = item
+        if not session.is_operator(conn.client.id):
+            return  # control changed hands while the input was in flight
+        result = rt.pointer(conn.client.id, msg)
+        if result is not None and not result.accepted:
+            conn.channel.send_text(protocol.input_result(msg.seq, False, result.reason))
+
+    input_line = DelayLine(cfg.link.input_delay_ms, cfg.link.input_jitter_ms, cfg.link.input_loss,
+                           apply_pointer, rng)
+
+    def handle(conn: Connection, msg: protocol.ClientMessage) -> None:
+        cid = conn.client.id
+        now = time.monotonic()
+        if isinstance(msg, protocol.PingMsg):
+            conn.channel.send_text(protocol.pong(msg.t_client_ms, rt.state().get("t", 0.0)))
+        elif isinstance(msg, protocol.HeartbeatMsg):
+            session.heartbeat(cid, msg.visible)
+            if session.is_operator(cid):
+                if msg.visible:
+                    rt.supervisor.operator_seen(now)
+                else:
+                    operator_gone(conn)
+        elif isinstance(msg, protocol.PointerMsg):
+            if not session.is_operator(cid):
+                refuse(conn, "not_operator", "take control before driving")
+            elif rt.supervisor.evaluate(now) is SafetyMode.ESTOP:
+                refuse(conn, "estop_active", "the emergency stop is pressed: re-arm first")
+            else:
+                rt.supervisor.operator_seen(now)
+                pending_inputs[msg.seq] = now
+                while len(pending_inputs) > 256:
+                    pending_inputs.pop(next(iter(pending_inputs)))
+                input_line.push((conn, msg))
+        elif isinstance(msg, protocol.ControlMsg):
+            try:
+                if msg.action == "take":
+                    session.take(cid)
+                    rt.supervisor.operator_seen(now)
+                elif msg.action == "release":
+                    operator_gone(conn)
+                    session.release(cid)
+                else:
+                    operator_gone(conn)
+                    session.handover(cid, msg.to)
+                    rt.supervisor.operator_seen(now)
+            except SessionError as exc:
+                refuse(conn, exc.code, str(exc))
+                return
+            broadcast_session()
+        elif isinstance(msg, protocol.EstopMsg):
+            if conn.client.access is not Access.FULL and not cfg.safety.spectator_estop:
+                refuse(conn, "read_only", "spectators may not press the e-stop here")
+                return
+            rt.supervisor.estop(f"client {conn.client.label}")
+            log.warning("EMERGENCY STOP by client %s", conn.client.label)
+            broadcast_session()
+        elif isinstance(msg, protocol.RearmMsg):
+            if not session.is_operator(cid):
+                refuse(conn, "not_operator", "only the operator may re-arm")
+                return
+            rt.supervisor.rearm()
+            rt.supervisor.operator_seen(now)
+            log.info("re-armed by client %s", conn.client.label)
+            broadcast_session()
 
     @app.websocket("/ws")
     async def ws_endpoint(ws: WebSocket) -> None:
         await ws.accept()
+        if not origin_allowed(ws.headers.get("origin"), ws.headers.get("host"), cfg.server.allowed_origins):
+            metrics.refusals["bad_origin"] += 1
+            await ws.send_text(protocol.error("bad_origin", "this page's origin may not connect"))
+            await ws.close(code=WS_POLICY)
+            return
+        access = access_of(ws)
+        if access is Access.DENIED:
+            metrics.refusals["unauthorized"] += 1
+            await ws.send_text(protocol.error("unauthorized", "access token required"))
+            await ws.close(code=WS_UNAUTHORIZED)
+            return
+        if len(connections) >= cfg.server.max_clients:
+            metrics.refusals["too_many_clients"] += 1
+            await ws.send_text(protocol.error("too_many_clients", f"at most {cfg.server.max_clients} clients"))
+            await ws.close(code=WS_TRY_LATER)
+            return
         client_id = uuid.uuid4().hex[:12]
-        channel = rt.frames.subscribe()
+        key = ws.query_params.get("client", "")
+        key = key if CLIENT_KEY.match(key) else uuid.uuid4().hex
+        client = Client(client_id, key, access, label=f"client-{client_id[:4]}")
+        channel = ClientChannel()
+        channel.impair(lambda deliver: DelayLine(cfg.link.output_delay_ms, cfg.link.output_jitter_ms,
+                                                 cfg.link.output_loss, deliver, rng))
+        conn = Connection(client, channel, TokenBucket(cfg.server.rate_limit_msgs_s, cfg.server.rate_burst_msgs))
+        connections[client_id] = conn
+        metrics.connections_total += 1
+        if session.join(client):
+            rt.supervisor.operator_seen(time.monotonic())
+            log.info("client %s reclaimed control", client.label)
         channel.send_text(protocol.hello(client_id, rt.public_config()))
-        pump = asyncio.create_task(rt.frames.pump(channel, ws.send_text, ws.send_bytes))
+        broadcast_session()
+        rt.frames.subscribe(channel)
+
+        async def send_text(text: str) -> None:
+            await asyncio.wait_for(ws.send_text(text), cfg.server.send_timeout_s)
+
+        async def send_bytes(data: bytes) -> None:
+            await asyncio.wait_for(ws.send_bytes(data), cfg.server.send_timeout_s)
+
+        pump = asyncio.create_task(rt.frames.pump(channel, send_text, send_bytes))
+        receiver = asyncio.create_task(receive_loop(ws, conn))
+        try:
+            await asyncio.wait({pump, receiver}, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            pump.cancel()
+            receiver.cancel()
+            rt.frames.unsubscribe(channel)
+            operator_gone(conn)
+            session.leave(client_id)
+            connections.pop(client_id, None)
+            broadcast_session()
+
+    async def receive_loop(ws: WebSocket, conn: Connection) -> None:
         try:
             while True:
                 message = await ws.receive()
                 if message["type"] == "websocket.disconnect":
-                    break
+                    return
+                if not conn.bucket.allow():
+                    if not conn.limited:
+                        conn.limited = True
+                        refuse(conn, "rate_limited", f"more than {cfg.server.rate_limit_msgs_s:g} messages/s: dropping")
+                    continue
+                conn.limited = False
                 raw = message.get("text")
                 if raw is None:
                     raw = message.get("bytes") or b""
                 try:
                     msg = protocol.parse_client_message(raw, cfg.server.max_message_bytes)
                 except protocol.ProtocolError as exc:
-                    channel.send_text(protocol.error(exc.code, str(exc)))
+                    refuse(conn, exc.code, str(exc))
                     continue
-                if isinstance(msg, protocol.PingMsg):
-                    channel.send_text(protocol.pong(msg.t_client_ms, rt.state().get("t", 0.0)))
-                    continue
-                result = rt.pointer(client_id, msg)
-                if result is not None and not result.accepted:
-                    channel.send_text(protocol.input_result(msg.seq, False, result.reason))
+                handle(conn, msg)
         except WebSocketDisconnect:
-            pass
-        finally:
-            pump.cancel()
-            rt.frames.unsubscribe(channel)
-            rt.release(client_id)
+            return
 
-    app.mount("/static", StaticFiles(directory=static_dir), name="static")
     return app

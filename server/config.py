@@ -21,14 +21,35 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
 
-class SurfaceConfig(_Section):
-    """The work surface: a plate lying on the table in front of the robot."""
+SurfaceType = Literal["flat", "incline", "cylinder", "sphere"]
 
-    type: Literal["flat"] = "flat"
-    height_m: float = Field(0.02, description="world z of the plate's top face")
+
+class SurfaceConfig(_Section):
+    """The work surface in front of the robot: a body on a spring of known normal stiffness.
+
+    The surface body rides on a slide joint along its normal (flat, incline) or along world z
+    through its crest (cylinder, sphere) with ``stiffness = stiffness_n_per_m`` and is
+    gravity-compensated, so at the crest indentation = F / k. Its contact is made stiff
+    (``contact_timeconst_s``, ``contact_impedance``, geom priority) so the contact's own
+    compliance adds under ~1 % at 50 kN/m. On a curved surface away from the crest the
+    normal stiffness is k / cos^2(phi), phi the angle of the normal from vertical.
+    """
+
+    type: SurfaceType = "flat"
+    height_m: float = Field(0.02, description="world z of the top face at the centre (crest of a curve)")
     center_xy_m: tuple[float, float] = (0.44, 0.0)
-    size_xy_m: tuple[float, float] = Field((0.42, 0.86), description="plate extent along x, y")
+    size_xy_m: tuple[float, float] = Field((0.42, 0.86), description="plate extent along its own x, y")
     thickness_m: float = 0.02
+    incline_deg: float = Field(15.0, ge=0.0, le=30.0, description="tilt of an incline about its axis")
+    axis_deg: float = Field(
+        0.0, description="horizontal axis of the incline tilt or of the cylinder, from world x toward y"
+    )
+    radius_m: float = Field(0.2, ge=0.05, le=2.0, description="cylinder or sphere radius")
+    stiffness_n_per_m: float = Field(2000.0, ge=300.0, le=50000.0, description="normal spring stiffness")
+    mass_kg: float = Field(0.3, gt=0.0, description="moving mass of the surface body (gravity-compensated)")
+    damping_ratio: float = Field(0.3, ge=0.0, description="of the surface body alone on its spring")
+    contact_timeconst_s: float = Field(0.002, gt=0.0, description="solref time constant (>= 2 timesteps)")
+    contact_impedance: float = Field(0.99, gt=0.0, lt=1.0, description="solimp d0 = dmax (near 1 = stiff)")
     friction: float = Field(0.3, ge=0.0, description="Coulomb friction coefficient")
     rgba: tuple[float, float, float, float] = (0.62, 0.66, 0.70, 1.0)
 
@@ -50,6 +71,24 @@ class SimConfig(_Section):
     table_height_m: float = Field(0.0, description="world z of the table top (robot base)")
     q_home_rad: tuple[float, ...] = (0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785)
     light_shadows: bool = Field(False, description="shadows triple the software-GL render cost")
+    plant_mismatch: bool = Field(
+        True, description="apply the joint damping, armature and friction loss below (unknown to the controller)"
+    )
+    joint_damping_nms_rad: tuple[float, ...] = (0.3, 0.3, 0.3, 0.3, 0.1, 0.1, 0.1)
+    joint_armature_kgm2: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1, 0.05, 0.05, 0.05)
+    joint_frictionloss_nm: tuple[float, ...] = (0.2, 0.2, 0.2, 0.2, 0.1, 0.1, 0.1)
+
+
+class SensorConfig(_Section):
+    """The simulated wrist force/torque sensor's imperfections (seeded, so runs repeat)."""
+
+    noise_force_n: float = Field(0.05, ge=0.0, description="white noise std per force axis")
+    noise_torque_nm: float = Field(0.002, ge=0.0, description="white noise std per torque axis")
+    bias: tuple[float, float, float, float, float, float] = Field(
+        (0.4, -0.3, 0.8, 0.01, -0.02, 0.005), description="constant offset (N, N m), removed by the tare"
+    )
+    delay_ms: float = Field(0.0, ge=0.0, le=50.0, description="transport delay, rounded to whole timesteps")
+    seed: int = 0
 
 
 class CameraConfig(_Section):
@@ -109,39 +148,270 @@ class MappingConfig(_Section):
     screen: ScreenMappingConfig = ScreenMappingConfig()
 
 
-class ControllerConfig(_Section):
-    """Gains and limits of the torque controller (first form: hover impedance)."""
+class ForceConfig(_Section):
+    """Normal force loop: admittance M_a zdd_d + B_a zd_d + K_a (z_d - z0) = F* - F, inner PD.
 
-    hover_height_m: float = Field(0.01, description="tool tip above the surface in free mode")
-    k_pos_n_m: float = 2000.0
+    Before the surface is known (approach, alignment, estimation ramp) the loop runs with
+    gains for a nominal stiffness; afterwards Kp = alpha k_est, Kd = 2 zeta sqrt(M Kp) with M
+    the arm's apparent mass along the normal, B_a = tau_force (alpha/(1+alpha)) k_est (the
+    series stiffness of the inner loop and the surface sets the force-loop gain) and
+    M_a = B_a tau_filter, so the force dynamics are the same on soft and hard surfaces.
+    """
+
+    target_n: float = Field(5.0, gt=0.0, le=30.0, description="F*: the normal force held in contact")
+    target_profile: tuple[tuple[float, float], ...] = Field(
+        (), description="optional (t_s, force_n) knots, piecewise linear from the end of estimation"
+    )
+    alpha: float = Field(1.0, gt=0.0, description="Kp = alpha k_est")
+    zeta: float = Field(1.0, ge=0.7, le=1.0, description="inner-loop damping ratio")
+    nominal_stiffness_n_per_m: float = Field(3000.0, gt=0.0, description="assumed k before estimation")
+    kp_min_n_per_m: float = Field(300.0, gt=0.0)
+    kp_max_n_per_m: float = Field(20000.0, gt=0.0)
+    force_time_constant_s: float = Field(0.04, gt=0.0, description="tau_force: closed force-loop time constant")
+    filter_time_constant_s: float = Field(0.01, ge=0.0, description="tau_filter = M_a / B_a")
+    k_a_n_per_m: float = Field(0.0, ge=0.0, description="admittance spring; > 0 leaves a steady force error")
+    zd_speed_max_m_s: float = Field(0.03, gt=0.0, description="saturation of the admittance reference speed")
+    pd_force_max_n: float = Field(20.0, gt=0.0, description="saturation of the inner PD force along the normal")
+    wrench_filter_hz: float = Field(100.0, gt=0.0, description="first-order low-pass of the measured wrench")
+
+
+class ContactConfig(_Section):
+    """Mode machine: free -> approach -> contact (align, estimate, regulate); hold after a loss."""
+
+    tare_s: float = Field(0.2, gt=0.0, description="contact-free F/T averaging at start (zero and noise)")
+    auto_engage: bool = Field(True, description="start the approach by itself once settled in free mode")
+    engage_delay_s: float = Field(0.5, ge=0.0, description="free-mode settling time before auto-engage")
+    approach_speed_m_s: float = Field(0.005, gt=0.0, description="impact peak ~ v sqrt(k m): keep it slow")
+    approach_travel_max_m: float = Field(0.05, gt=0.0, description="give up (back to free) past this")
+    threshold_n: float = Field(0.8, gt=0.0, description="F_th: contact when the force exceeds it")
+    release_n: float = Field(0.3, ge=0.0, description="contact lost below it (hysteresis)")
+    dwell_on_s: float = Field(0.004, ge=0.0, description="force must stay above F_th this long")
+    dwell_off_s: float = Field(0.015, ge=0.0, description="force must stay below release this long")
+    hold_s: float = Field(0.3, ge=0.0, description="after a loss: hold still this long, then re-approach")
+    retract_m: float = Field(0.002, ge=0.0, description="after a loss: back off this far along the normal")
+    align_force_n: float = Field(1.0, gt=0.0, description="force held while aligning at first contact")
+    align_time_min_s: float = Field(0.3, ge=0.0)
+    align_time_max_s: float = Field(2.0, gt=0.0)
+    profile_ramp_s: float = Field(0.3, gt=0.0, description="target ramp from the estimation end to F*")
+
+
+class AlignConfig(_Section):
+    """Surface lock: rotate the tool to null Mx, My (still) or the friction-free force tilt (sliding)."""
+
+    lever_m: float = Field(0.0, ge=0.0, description="sensor to contact point; 0 = the tool model's tip offset")
+    rate_gain_1_s: float = Field(8.0, gt=0.0, description="tilt rate per radian of tilt error while still")
+    sliding_gain_1_s: float = Field(8.0, ge=0.0, description="the same while sliding (0 = hold)")
+    rate_max_deg_s: float = Field(20.0, gt=0.0)
+    deadband_deg: float = Field(0.3, ge=0.0)
+    still_speed_m_s: float = Field(0.004, gt=0.0, description="tangential speed below which the tool is still")
+    filter_time_constant_s: float = Field(0.05, ge=0.0, description="low-pass of the tilt error")
+    min_force_n: float = Field(0.5, gt=0.0, description="no alignment below this normal force")
+    aligned_deg: float = Field(1.0, gt=0.0, description="alignment done below this tilt error")
+
+
+class EstimatorConfig(_Section):
+    """Adaptive stiffness: force ramp, samples, force bands, RANSAC with intercept, weights."""
+
+    enabled: bool = Field(True, description="off = fixed gains for the nominal stiffness (a baseline)")
+    ramp_start_n: float = 1.0
+    ramp_end_n: float = 10.0
+    ramp_s: float = Field(1.0, gt=0.0)
+    ramp_hold_max_s: float = Field(0.5, ge=0.0, description="extra time at ramp_end_n if the force lags")
+    sample_hz: float = Field(200.0, gt=0.0, le=1000.0, description="paper: 100 Hz")
+    bands_n: tuple[float, float, float, float] = (1.0, 3.0, 7.0, 10.0)
+    weights: tuple[float, float, float] = (0.25, 0.5, 0.25)
+    ransac_iters: int = Field(100, ge=1)
+    ransac_threshold_n: float = Field(0.05, gt=0.0, description="inlier floor on the force residual")
+    ransac_noise_factor: float = Field(3.0, gt=0.0, description="inlier threshold = factor x force noise std")
+    min_samples: int = Field(8, ge=2, description="per band; fewer and the band is left out")
+    seed: int = 0
+
+
+class ControllerConfig(_Section):
+    """Gains and limits of the torque controller (hybrid impedance-admittance)."""
+
+    hover_height_m: float = Field(0.01, description="tool tip above the nominal surface in free mode")
+    k_pos_n_m: float = Field(2000.0, description="tangential (and free-mode) Cartesian stiffness")
     k_rot_nm_rad: float = 60.0
     damping_ratio: float = 1.0
-    apparent_mass_kg: float = Field(3.0, description="used only to set damping from stiffness")
+    apparent_mass_kg: float = Field(3.0, description="used only to set tangential damping from stiffness")
     apparent_inertia_kgm2: float = 0.05
     k_null_nm_rad: float = 8.0
     d_null_nms_rad: float = 1.5
     tau_max_nm: tuple[float, ...] = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
     tau_rate_max_nm_s: float = Field(1000.0, description="Franka practice: 1 N m per ms")
-    ref_filter_tau_s: float = Field(0.02, ge=0.0, description="first-order target filter")
+    ref_filter_tau_s: float = Field(0.02, ge=0.0, description="first-order filter of the tangential reference")
+    ref_speed_max_m_s: float = Field(0.1, gt=0.0, description="tangential reference speed limit in the controller")
+    joint_limit_margin_rad: float = Field(0.1, gt=0.0, description="repulsion starts this far from a limit")
+    joint_limit_k_nm_rad: float = Field(40.0, ge=0.0, description="repulsion stiffness inside the margin")
+    dq_soft_rad_s: float = Field(1.5, gt=0.0, description="extra joint damping above this speed")
+    dq_damping_nms_rad: float = Field(5.0, ge=0.0)
+    dq_estop_rad_s: float = Field(2.5, gt=0.0, description="estop (gravity + damping only) above this")
+    force: ForceConfig = ForceConfig()
+    contact: ContactConfig = ContactConfig()
+    align: AlignConfig = AlignConfig()
+    estimator: EstimatorConfig = EstimatorConfig()
 
 
 class ServerConfig(_Section):
     host: str = "127.0.0.1"
     port: int = Field(8000, ge=0, le=65535)
-    max_message_bytes: int = Field(1024, gt=0)
     static_dir: str = Field("", description="defaults to web/static beside the package")
+    token: str = Field("", description="access token; empty = a random one made at start")
+    spectators_without_token: bool = Field(False, description="let token-less clients watch read-only")
+    allowed_origins: tuple[str, ...] = Field((), description="extra WebSocket origins besides the page's own")
+    certfile: str = Field("", description="TLS certificate (PEM); with keyfile, serves https/wss")
+    keyfile: str = ""
+    max_clients: int = Field(32, ge=1, description="concurrent WebSocket connections")
+    max_message_bytes: int = Field(1024, gt=0, description="larger client messages are refused")
+    ws_max_bytes: int = Field(65536, gt=0, description="larger frames close the connection (1009)")
+    rate_limit_msgs_s: float = Field(240.0, gt=0.0, description="sustained client message rate")
+    rate_burst_msgs: int = Field(120, ge=1, description="messages allowed in a burst above the rate")
+    send_timeout_s: float = Field(10.0, gt=0.0, description="a client that does not read for this long is dropped")
+
+
+class SafetyConfig(_Section):
+    """Operator presence, deadman and e-stop: pressing unattended is never the resting state."""
+
+    heartbeat_period_s: float = Field(0.1, gt=0.0, description="how often the operator's page beats")
+    heartbeat_timeout_s: float = Field(0.25, gt=0.0, description="no beat this long: hold the reference")
+    unattended_release_s: float = Field(2.0, ge=0.0, description="then this long more: ramp off and lift")
+    reclaim_window_s: float = Field(30.0, ge=0.0, description="the same browser may reclaim control this long")
+    spectator_estop: bool = Field(True, description="spectators may press the e-stop too")
+
+
+class LinkConfig(_Section):
+    """Simulated network impairment between operator and robot (both directions)."""
+
+    input_delay_ms: float = Field(0.0, ge=0.0, le=5000.0)
+    input_jitter_ms: float = Field(0.0, ge=0.0, le=1000.0)
+    input_loss: float = Field(0.0, ge=0.0, lt=1.0)
+    output_delay_ms: float = Field(0.0, ge=0.0, le=5000.0)
+    output_jitter_ms: float = Field(0.0, ge=0.0, le=1000.0)
+    output_loss: float = Field(0.0, ge=0.0, lt=1.0)
+    seed: int = 0
+
+
+class SinusoidTaskConfig(_Section):
+    """The paper's sinusoidal path, y = A sin(2 pi x / wavelength), centred on the task origin."""
+
+    amplitude_m: float = Field(0.10, gt=0.0, description="half the peak-to-peak height")
+    wavelength_m: float = Field(0.20, gt=0.0)
+    periods: float = Field(2.0, gt=0.0, description="two periods over 400 mm")
+    speed_m_s: float = Field(0.015, gt=0.0, description="autonomous playback, true arc-length speed")
+
+
+class FillTaskConfig(_Section):
+    """The rectangle to fill and its lawnmower plan (passes along the long side, serpentine)."""
+
+    size_m: tuple[float, float] = Field((0.40, 0.20), description="length (task x) and width (task y)")
+    pass_spacing_m: float = Field(0.075, gt=0.0, description="distance between neighbouring passes")
+    speed_m_s: float = Field(0.025, gt=0.0, description="autonomous playback, true arc-length speed")
+    plan_margin_m: float = Field(
+        0.002, ge=0.0, description="footprint radius held in reserve where the plan must reach an edge"
+    )
+
+
+class PlaybackConfig(_Section):
+    """One-click autonomy: a smooth approach, then constant arc-length speed along the path."""
+
+    approach_speed_m_s: float = Field(0.03, gt=0.0, description="peak speed of the minimum-jerk approach")
+    approach_time_min_s: float = Field(0.5, gt=0.0, description="shortest approach, however close")
+    ramp_s: float = Field(0.2, gt=0.0, description="speed ramp at start, pause, resume and end of the path")
+
+
+class TasksConfig(_Section):
+    """Swabbing tasks: placement on the surface, geometry, scoring and playback.
+
+    The swab footprint is a disk of ``swab_diameter_m`` (80 mm by default): the lawnmower
+    passes are 75 mm apart, so the footprint must be at least 75 mm wide for the fill to
+    leave no gaps; 80 mm keeps 5 mm of overlap for tracking error. The paper's 10 cm
+    sampling disk over a ~60 cm^2 patch cannot be taken literally (one 10 cm imprint is
+    78.5 cm^2 and the 400 x 200 mm rectangle is 800 cm^2); a 100 mm footprint would put
+    25 mm of every fill outside the rectangle by plan alone and, on the sinusoid, merge the
+    band into most of the rectangle. Percentages are against each task's own target area.
+    """
+
+    file: str = Field("", description="JSON file of extra task definitions (see touchteleop.tasks.paths)")
+    origin_surface_m: tuple[float, float] | None = Field(
+        None, description="task frame origin in surface coordinates; None = the workspace centre"
+    )
+    yaw_deg: float = Field(
+        90.0, description="task x axis from surface x toward y: 400 mm tasks run along the 720 mm side"
+    )
+    blend_radius_m: float = Field(0.01, ge=0.0, description="fillet radius at the corners of a path")
+    sample_spacing_m: float = Field(0.0005, gt=0.0, description="point spacing of the dense path polyline")
+    swab_diameter_m: float = Field(0.08, gt=0.0, description="disk painted by the swab (see above)")
+    grid_cell_m: float = Field(0.002, gt=0.0, description="coverage grid cell, in surface coordinates")
+    swab_force_share: float = Field(0.5, gt=0.0, le=1.0, description="swabbed only at >= share x target force")
+    contact_on_n: float = Field(0.8, gt=0.0, description="contact begins above this normal force")
+    contact_off_n: float = Field(0.3, ge=0.0, description="contact is lost below this (hysteresis)")
+    timeout_s: float = Field(900.0, gt=0.0, description="a trial that runs longer is stopped and scored")
+    sinusoid: SinusoidTaskConfig = SinusoidTaskConfig()
+    rectangle: FillTaskConfig = FillTaskConfig()
+    playback: PlaybackConfig = PlaybackConfig()
+
+    @model_validator(mode="after")
+    def _hysteresis(self) -> TasksConfig:
+        if self.contact_off_n >= self.contact_on_n:
+            raise ValueError("tasks.contact_off_n must be below tasks.contact_on_n")
+        return self
+
+
+class JoystickConfig(_Section):
+    """Joystick baseline: velocity = deflection x speed per axis, integrated into a reference."""
+
+    speed_m_s: float = Field(0.025, gt=0.0, description="tool speed per axis at full deflection")
+    deadzone: float = Field(0.1, ge=0.0, lt=1.0, description="share of full deflection read as zero")
+
+
+class TouchOperatorConfig(_Section):
+    """Scripted touch operator: a finger led along the path, with lag, drift and tremor."""
+
+    speed_m_s: float = Field(0.03, gt=0.0, description="finger speed along the path")
+    lag_s: float = Field(0.15, ge=0.0, description="first-order lag of the finger behind its aim")
+    tremor_m: float = Field(0.0008, ge=0.0, description="rms of the fast tremor")
+    tremor_hz: float = Field(9.0, gt=0.0, description="tremor band centre")
+    drift_m: float = Field(0.002, ge=0.0, description="rms of the slow sideways drift")
+    drift_hz: float = Field(0.4, gt=0.0, description="drift band centre")
+    max_lead_m: float = Field(0.02, gt=0.0, description="the finger waits when this far ahead of the tool")
+    send_hz: float = Field(60.0, gt=0.0, description="pointer events per second")
+
+
+class JoystickOperatorConfig(_Section):
+    """Scripted joystick operator: aims the stick at a point ahead on the path, late and noisily."""
+
+    reaction_s: float = Field(0.2, ge=0.0, description="the tool position it reacts to is this old")
+    lookahead_m: float = Field(0.015, gt=0.0, description="aim point ahead of the tool along the path")
+    gain_per_m: float = Field(80.0, gt=0.0, description="deflection per metre of aim error")
+    noise: float = Field(0.05, ge=0.0, description="std of the deflection noise")
+    send_hz: float = Field(60.0, gt=0.0, description="stick messages per second")
+
+
+class OperatorsConfig(_Section):
+    """Scripted operators for tests and benchmarks; they make no claim about people."""
+
+    touch: TouchOperatorConfig = TouchOperatorConfig()
+    joystick: JoystickOperatorConfig = JoystickOperatorConfig()
+    seed: int = 0
 
 
 class Config(_Section):
     sim: SimConfig = SimConfig()
     surface: SurfaceConfig = SurfaceConfig()
     tool: ToolConfig = ToolConfig()
+    sensor: SensorConfig = SensorConfig()
     camera: CameraConfig = CameraConfig()
     render: RenderConfig = RenderConfig()
     workspace: WorkspaceConfig = WorkspaceConfig()
     mapping: MappingConfig = MappingConfig()
     controller: ControllerConfig = ControllerConfig()
     server: ServerConfig = ServerConfig()
+    safety: SafetyConfig = SafetyConfig()
+    link: LinkConfig = LinkConfig()
+    tasks: TasksConfig = TasksConfig()
+    joystick: JoystickConfig = JoystickConfig()
+    operators: OperatorsConfig = OperatorsConfig()
 
 
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:

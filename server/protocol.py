@@ -45,8 +45,36 @@ class PingMsg(_Msg):
     t_client_ms: ClientTime
 
 
-ClientMsg = Annotated[PointerMsg | PingMsg, Field(discriminator="type")]
-_client_adapter: TypeAdapter[PointerMsg | PingMsg] = TypeAdapter(ClientMsg)
+class HeartbeatMsg(_Msg):
+    """client -> server, several times a second from an open page: "I am here and looking"."""
+
+    type: Literal["heartbeat"]
+    visible: bool = True
+
+
+class ControlMsg(_Msg):
+    """client -> server: take, release or hand over control (``to`` = a client id)."""
+
+    type: Literal["control"]
+    action: Literal["take", "release", "handover"]
+    to: Annotated[str, Field(max_length=64)] = ""
+
+
+class EstopMsg(_Msg):
+    """client -> server: emergency stop (any client, unless spectators are barred)."""
+
+    type: Literal["estop"]
+
+
+class RearmMsg(_Msg):
+    """client -> server: clear the emergency stop (the operator only)."""
+
+    type: Literal["rearm"]
+
+
+ClientMessage = PointerMsg | PingMsg | HeartbeatMsg | ControlMsg | EstopMsg | RearmMsg
+CLIENT_TYPES = ("pointer", "ping", "heartbeat", "control", "estop", "rearm")
+_client_adapter: TypeAdapter[ClientMessage] = TypeAdapter(Annotated[ClientMessage, Field(discriminator="type")])
 
 
 class ProtocolError(ValueError):
@@ -57,7 +85,7 @@ class ProtocolError(ValueError):
         self.code = code
 
 
-def parse_client_message(raw: str | bytes, max_bytes: int) -> PointerMsg | PingMsg:
+def parse_client_message(raw: str | bytes, max_bytes: int) -> ClientMessage:
     """Validate one client message or raise ``ProtocolError`` (never anything else)."""
     if isinstance(raw, bytes):
         raise ProtocolError("binary_not_accepted", "client messages are JSON text")
@@ -69,7 +97,7 @@ def parse_client_message(raw: str | bytes, max_bytes: int) -> PointerMsg | PingM
         raise ProtocolError("invalid_json", f"not valid JSON: {exc}") from None
     if not isinstance(data, dict):
         raise ProtocolError("invalid_message", "a message is a JSON object")
-    if data.get("type") not in ("pointer", "ping"):
+    if data.get("type") not in CLIENT_TYPES:
         raise ProtocolError("unknown_type", f"unknown message type {str(data.get('type'))[:40]!r}")
     try:
         return _client_adapter.validate_python(data)
@@ -91,6 +119,11 @@ def error(code: str, message: str) -> str:
 
 def pong(t_client_ms: float, t_server_s: float) -> str:
     return json.dumps({"type": "pong", "v": PROTOCOL_VERSION, "t_client_ms": t_client_ms, "t_server_s": t_server_s})
+
+
+def session(state: dict, you: str, role: str) -> str:
+    """server -> client, on connect and whenever control changes hands."""
+    return json.dumps({"type": "session", "v": PROTOCOL_VERSION, "you": {"id": you, "role": role}, **state})
 
 
 def input_result(seq: int, accepted: bool, reason: str) -> str:

@@ -26,6 +26,7 @@ from .control.model import ArmModel
 from .control.wrench import ToolCompensation
 from .mapping import InputMapper, MappedInput, ReferenceLimiter
 from .protocol import PROTOCOL_VERSION, PointerMsg, frame_message
+from .safety import SafetyMode, Supervisor
 from .sim.renderer import SNAPSHOT_HEADER, render_main
 from .sim.robot import SimRobot
 from .stream import FrameHub
@@ -59,6 +60,8 @@ class Runtime:
         tip0 = self.arm.tip_pose(q0).translation
         self.limiter = ReferenceLimiter(cfg.mapping, tip0[:2])
         self.frames = FrameHub()
+        self.supervisor = Supervisor(cfg.safety)
+        self.safety = SafetyMode.RELEASED
 
         self._lock = threading.Lock()
         self._target_xy = tip0[:2].copy()
@@ -82,6 +85,8 @@ class Runtime:
         self.render_ms = 0.0
         self.encode_ms = 0.0
         self.frames_rendered = 0
+        self._frame_seqs: OrderedDict[int, int] = OrderedDict()  # frame id -> input seq it reflects
+        self._frame_times: deque[float] = deque(maxlen=120)
         self._publish_snapshot(self.robot.read(), tip0, tip0)
 
     # ----- lifecycle -------------------------------------------------------------------
@@ -106,6 +111,8 @@ class Runtime:
     # ----- input side (called from the web layer) ---------------------------------------
     def pointer(self, client_id: str, msg: PointerMsg) -> MappedInput | None:
         """Apply one pointer event; returns the mapping outcome, or None if it was ignored."""
+        if self.supervisor.evaluate(time.monotonic()) is SafetyMode.ESTOP:
+            return None
         with self._lock:
             stroke = self._stroke
             if msg.phase == "down":
@@ -135,6 +142,15 @@ class Runtime:
         with self._lock:
             return dict(self._state)
 
+    def frame_seq(self, frame_id: int) -> int:
+        """The last input sequence number that frame ``frame_id`` reflects (0 if unknown)."""
+        return self._frame_seqs.get(frame_id, 0)
+
+    def fps(self) -> float:
+        """Frames rendered per second over the last couple of seconds."""
+        times = self._frame_times
+        return (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
+
     def public_config(self) -> dict:
         cam = self.mapper.camera
         c = self.cfg
@@ -150,6 +166,7 @@ class Runtime:
             "mapping": c.mapping.model_dump(),
             "d_max": c.mapping.d_max_m,
             "render": c.render.model_dump(),
+            "safety": {"heartbeat_period_s": c.safety.heartbeat_period_s, "spectator_estop": c.safety.spectator_estop},
         }
 
     # ----- physics ----------------------------------------------------------------------
@@ -170,6 +187,8 @@ class Runtime:
 
     def _tick(self, step: int) -> None:
         state = self.robot.read()
+        if step % SNAPSHOT_EVERY_STEPS == 0:
+            self._supervise()
         with self._lock:
             target = self._target_xy
         ref_xy = self.limiter.step(target, self.dt_s)
@@ -178,6 +197,14 @@ class Runtime:
         self.robot.advance()
         if step % SNAPSHOT_EVERY_STEPS == 0:
             self._publish_snapshot(state, out.tip_pos_m, out.ref_pos_m, out.tau_nm)
+
+    def _supervise(self) -> None:
+        """Apply the safety mode: anything but an attended operator freezes the reference."""
+        self.safety = self.supervisor.evaluate(time.monotonic())
+        if self.safety is not SafetyMode.ATTENDED:
+            with self._lock:
+                self._stroke = None
+                self._target_xy = self.limiter.pos.copy()
 
     def _publish_snapshot(self, state, tip_pos: np.ndarray, ref: np.ndarray, tau: np.ndarray | None = None) -> None:
         rot = self.arm.sensor_rotation(state.q_rad)
@@ -197,7 +224,8 @@ class Runtime:
                 "target": [round(float(x), 5) for x in self._target_xy],
                 "normal_force": round(float(wrench[2]), 3),
                 "wrench": [round(float(x), 3) for x in wrench],
-                "mode": "free",
+                "mode": "estop" if self.safety is SafetyMode.ESTOP else "free",
+                "safety": self.safety.value,
                 "operator": self._stroke is not None,
                 "seq": self._input_seq,
                 "rtf": round(rtf, 3),
@@ -253,6 +281,10 @@ class Runtime:
                 continue
             self.frames_rendered += 1
             self.render_ms, self.encode_ms = render_ms, encode_ms
+            self._frame_times.append(time.monotonic())
+            self._frame_seqs[self.frames_rendered] = state["seq"]
+            while len(self._frame_seqs) > SNAPSHOT_RING:
+                self._frame_seqs.popitem(last=False)
             header = {"type": "frame", "v": PROTOCOL_VERSION, "id": self.frames_rendered,
                       "t": state["t"], "seq": state["seq"], "state": state}
             self.frames.publish_threadsafe(self.frames_rendered, frame_message(header, jpeg))

@@ -23,34 +23,46 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def get_json(url: str, timeout: float = 5.0):
-    with urllib.request.urlopen(url, timeout=timeout) as r:
+TEST_TOKEN = "test-token-0123456789"
+
+
+def get_json(url: str, timeout: float = 5.0, token: str | None = None, method: str = "GET"):
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    req = urllib.request.Request(url, headers=headers, method=method)
+    with urllib.request.urlopen(req, timeout=timeout) as r:
         return json.loads(r.read())
 
 
 class ServerHandle:
-    def __init__(self, proc: subprocess.Popen, port: int) -> None:
+    def __init__(self, proc: subprocess.Popen, port: int, token: str) -> None:
         self.proc = proc
         self.port = port
+        self.token = token
         self.url = f"http://127.0.0.1:{port}"
-        self.ws_url = f"ws://127.0.0.1:{port}/ws"
+        self.page_url = f"{self.url}/?token={token}"
+        self.ws_base = f"ws://127.0.0.1:{port}/ws"
+        self.ws_url = f"{self.ws_base}?token={token}"
 
     def state(self) -> dict:
-        return get_json(self.url + "/api/state")
+        return get_json(self.url + "/api/state", token=self.token)
 
     def config(self) -> dict:
-        return get_json(self.url + "/api/config")
+        return get_json(self.url + "/api/config", token=self.token)
+
+    def post(self, path: str) -> dict:
+        return get_json(self.url + path, token=self.token, method="POST")
 
 
 @contextlib.contextmanager
 def launch_server(*overrides: str, wait_frames: bool = True, timeout_s: float = 60.0) -> Iterator[ServerHandle]:
     """Run ``touchteleop serve`` in a subprocess until it answers (and renders), then stop it."""
     port = free_port()
-    cmd = [sys.executable, "-m", "touchteleop", "serve", "--port", str(port), "--log-level", "warning"]
+    cmd = [sys.executable, "-m", "touchteleop", "serve", "--port", str(port), "--log-level", "warning",
+           "--token", TEST_TOKEN]
     for item in overrides:
         cmd += ["--set", item]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    handle = ServerHandle(proc, port)
+    handle = ServerHandle(proc, port, TEST_TOKEN)
     try:
         deadline = time.monotonic() + timeout_s
         while True:

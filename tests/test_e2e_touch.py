@@ -26,7 +26,7 @@ def browser():
 def page(browser, server):
     ctx = browser.new_context(viewport=TABLET, has_touch=True)
     pg = ctx.new_page()
-    pg.goto(server.url + "/")
+    pg.goto(server.page_url)
     pg.wait_for_function("Number(document.querySelector('[data-testid=view]').dataset.frameId) > 3", timeout=30000)
     yield pg
     ctx.close()
@@ -90,7 +90,7 @@ def test_touch_drag_moves_the_tool_to_the_finger(page, server):
     assert max(followed) < 1e-3, f"reference off the collocated points by {max(followed) * 1e3:.2f} mm"
     assert np.linalg.norm(np.array(st["ref"][:2]) - expected) < 1e-3
     assert np.linalg.norm(np.array(st["ee"][:2]) - expected) < 5e-3
-    assert st["operator"] is False  # the finger is up
+    assert st["operator"] is True  # touching took control, and the page keeps it
 
 
 def test_touch_far_from_the_tool_does_not_move_it(page, server):
@@ -140,7 +140,7 @@ def test_second_finger_never_moves_the_robot(page, server):
 def test_mouse_drag_works_too(browser, server):
     ctx = browser.new_context(viewport=TABLET)
     page = ctx.new_page()
-    page.goto(server.url + "/")
+    page.goto(server.page_url)
     page.wait_for_function("Number(document.querySelector('[data-testid=view]').dataset.frameId) > 3", timeout=30000)
     cfg = server.config()
     cam = ImageCamera(cfg["camera"])

@@ -4,7 +4,8 @@
 export const PROTOCOL_VERSION = 1;
 
 export class Connection {
-  constructor({ onOpen, onHello, onFrame, onMessage, onStatus }) {
+  constructor({ query, onOpen, onHello, onFrame, onMessage, onStatus }) {
+    this.query = new URLSearchParams(query).toString();
     this.handlers = { onOpen, onHello, onFrame, onMessage, onStatus };
     this.ws = null;
     this.backoffMs = 500;
@@ -17,7 +18,7 @@ export class Connection {
 
   connect() {
     const scheme = location.protocol === "https:" ? "wss" : "ws";
-    const ws = new WebSocket(`${scheme}://${location.host}/ws${location.search}`);
+    const ws = new WebSocket(`${scheme}://${location.host}/ws?${this.query}`);
     ws.binaryType = "arraybuffer";
     this.ws = ws;
     this.handlers.onStatus("connecting");

@@ -2,8 +2,9 @@
 // never does. Coordinates go out normalised to the view box, which is the camera image.
 
 export class PointerInput {
-  constructor(el, { send, onFinger }) {
+  constructor(el, { canDrive, send, onFinger }) {
     this.el = el;
+    this.canDrive = canDrive;
     this.send = send;
     this.onFinger = onFinger;
     this.active = null; // pointerId of the finger that owns the stroke
@@ -36,6 +37,7 @@ export class PointerInput {
   down(e) {
     if (this.active !== null || (e.pointerType === "mouse" && e.button !== 0)) return;
     e.preventDefault();
+    if (!this.canDrive()) return;
     this.active = e.pointerId;
     this.el.setPointerCapture(e.pointerId);
     this.emit("down", e);

@@ -4,6 +4,7 @@ import { Camera } from "./camera.js";
 import { Connection } from "./connection.js";
 import { PointerInput } from "./input.js";
 import { Overlay } from "./overlay.js";
+import { SessionUi, clientKey } from "./session.js";
 
 const $ = (id) => document.getElementById(id);
 const view = $("view");
@@ -101,19 +102,32 @@ function onFrameShown(header) {
 }
 
 const conn = new Connection({
+  query: { client: clientKey() },
   onStatus: setStatus,
-  onHello: (msg) => setConfig(msg.config),
+  onHello: (msg) => {
+    setConfig(msg.config);
+    session.startHeartbeat(msg.config.safety.heartbeat_period_s);
+  },
   onFrame: (header, blob) => {
     pendingFrame = { header, blob };
     if (!decoding) decodeLoop();
   },
   onMessage: (msg) => {
-    if (msg.type === "input" && !msg.accepted) showToast("Touch closer to the tool");
-    else if (msg.type === "error") console.warn("server refused a message:", msg.code, msg.message);
+    if (msg.type === "session") session.update(msg);
+    else if (msg.type === "input" && !msg.accepted) showToast("Touch closer to the tool");
+    else if (msg.type === "error") {
+      if (msg.code === "not_operator") showToast("Take control to drive");
+      else if (msg.code === "estop_active") showToast("Emergency stop: re-arm first");
+      else if (msg.code === "control_held") showToast(msg.message);
+      console.warn("server refused a message:", msg.code, msg.message);
+    }
   },
 });
 
+const session = new SessionUi((msg) => conn.send(msg));
+
 const input = new PointerInput(view, {
+  canDrive: () => session.claimForTouch(),
   send: (msg) => conn.send(msg),
   onFinger: (uv) => overlay.setFinger(uv),
 });

@@ -1,0 +1,64 @@
+"""The supervisor: from operator presence and e-stop to what the robot may do.
+
+    attended  operator present: motion and contact allowed
+    hold      operator silent for heartbeat_timeout_s: the reference holds, contact stays
+    released  silent for unattended_release_s more (or no operator): force off, tool lifted
+    estop     pressed by anyone: no motion, force off, lifted, until the operator re-arms
+
+Pressing unattended is never the resting state: with no operator the robot is released.
+"""
+
+from __future__ import annotations
+
+import threading
+from enum import Enum
+
+from .config import SafetyConfig
+
+
+class SafetyMode(str, Enum):
+    ATTENDED = "attended"
+    HOLD = "hold"
+    RELEASED = "released"
+    ESTOP = "estop"
+
+
+class Supervisor:
+    """Thread-safe: the web layer reports presence and e-stops, the control loop evaluates."""
+
+    def __init__(self, cfg: SafetyConfig) -> None:
+        self.cfg = cfg
+        self._lock = threading.Lock()
+        self._last_seen = float("-inf")
+        self._estop = False
+        self._estop_reason = ""
+
+    def operator_seen(self, t: float) -> None:
+        """When the operator last proved present (-inf: nobody is there)."""
+        with self._lock:
+            self._last_seen = t
+
+    def estop(self, reason: str) -> None:
+        with self._lock:
+            self._estop = True
+            self._estop_reason = reason
+
+    def rearm(self) -> None:
+        with self._lock:
+            self._estop = False
+            self._estop_reason = ""
+
+    @property
+    def estop_reason(self) -> str:
+        return self._estop_reason
+
+    def evaluate(self, now: float) -> SafetyMode:
+        with self._lock:
+            if self._estop:
+                return SafetyMode.ESTOP
+            silent = now - self._last_seen
+        if silent <= self.cfg.heartbeat_timeout_s:
+            return SafetyMode.ATTENDED
+        if silent <= self.cfg.heartbeat_timeout_s + self.cfg.unattended_release_s:
+            return SafetyMode.HOLD
+        return SafetyMode.RELEASED
