@@ -323,13 +323,16 @@ class PlaybackConfig(_Section):
 class TasksConfig(_Section):
     """Swabbing tasks: placement on the surface, geometry, scoring and playback.
 
-    The swab footprint is a disk of ``swab_diameter_m`` (80 mm by default): the lawnmower
-    passes are 75 mm apart, so the footprint must be at least 75 mm wide for the fill to
-    leave no gaps; 80 mm keeps 5 mm of overlap for tracking error. The paper's 10 cm
-    sampling disk over a ~60 cm^2 patch cannot be taken literally (one 10 cm imprint is
-    78.5 cm^2 and the 400 x 200 mm rectangle is 800 cm^2); a 100 mm footprint would put
-    25 mm of every fill outside the rectangle by plan alone and, on the sinusoid, merge the
-    band into most of the rectangle. Percentages are against each task's own target area.
+    The swab footprint is a disk of ``swab_diameter_m``, 100 mm by default: the paper's
+    10 cm sampling disk. It is also what the paper's lawnmower needs: passes 75 mm apart
+    are 3/4 of a 100 mm swab (25 mm overlap for tracking error), and a serpentine leaves
+    75 mm of edge between pass ends that no turn joins, which both ends must reach (below
+    about 80 mm the rectangle cannot be covered at all). The paper's "~60 cm^2 target
+    patch" cannot be taken literally (one 10 cm imprint is 78.5 cm^2, the 400 x 200 mm
+    rectangle 800 cm^2): coverage and excess are shares of each task's own target area,
+    the rectangle or, for a path, the band the footprint sweeps along it (951 cm^2 for the
+    sinusoid). By plan alone the three passes spill 25 mm over both long edges, so even an
+    exact autonomous fill scores about 35 % excess.
     """
 
     file: str = Field("", description="JSON file of extra task definitions (see touchteleop.tasks.paths)")
@@ -341,7 +344,7 @@ class TasksConfig(_Section):
     )
     blend_radius_m: float = Field(0.01, ge=0.0, description="fillet radius at the corners of a path")
     sample_spacing_m: float = Field(0.0005, gt=0.0, description="point spacing of the dense path polyline")
-    swab_diameter_m: float = Field(0.08, gt=0.0, description="disk painted by the swab (see above)")
+    swab_diameter_m: float = Field(0.10, gt=0.0, description="disk painted by the swab (see above)")
     grid_cell_m: float = Field(0.002, gt=0.0, description="coverage grid cell, in surface coordinates")
     swab_force_share: float = Field(0.5, gt=0.0, le=1.0, description="swabbed only at >= share x target force")
     contact_on_n: float = Field(0.8, gt=0.0, description="contact begins above this normal force")
@@ -371,9 +374,9 @@ class TouchOperatorConfig(_Section):
     speed_m_s: float = Field(0.03, gt=0.0, description="finger speed along the path")
     lag_s: float = Field(0.15, ge=0.0, description="first-order lag of the finger behind its aim")
     tremor_m: float = Field(0.0008, ge=0.0, description="rms of the fast tremor")
-    tremor_hz: float = Field(9.0, gt=0.0, description="tremor band centre")
-    drift_m: float = Field(0.002, ge=0.0, description="rms of the slow sideways drift")
-    drift_hz: float = Field(0.4, gt=0.0, description="drift band centre")
+    tremor_hz: float = Field(9.0, gt=0.0, description="corner frequency of the tremor (first-order noise)")
+    drift_m: float = Field(0.005, ge=0.0, description="rms of the slow sideways drift")
+    drift_hz: float = Field(0.4, gt=0.0, description="corner frequency of the drift")
     max_lead_m: float = Field(0.02, gt=0.0, description="the finger waits when this far ahead of the tool")
     send_hz: float = Field(60.0, gt=0.0, description="pointer events per second")
 
@@ -384,8 +387,10 @@ class JoystickOperatorConfig(_Section):
     reaction_s: float = Field(0.2, ge=0.0, description="the tool position it reacts to is this old")
     lookahead_m: float = Field(0.015, gt=0.0, description="aim point ahead of the tool along the path")
     gain_per_m: float = Field(80.0, gt=0.0, description="deflection per metre of aim error")
-    noise: float = Field(0.05, ge=0.0, description="std of the deflection noise")
+    noise: float = Field(0.2, ge=0.0, description="std of the deflection noise (thumb wobble)")
+    noise_hz: float = Field(0.5, gt=0.0, description="corner frequency of the deflection noise")
     send_hz: float = Field(60.0, gt=0.0, description="stick messages per second")
+    finish_m: float = Field(0.005, gt=0.0, description="lets go once the tool is this close to the end")
 
 
 class OperatorsConfig(_Section):

@@ -19,6 +19,7 @@ PROTOCOL_VERSION = 1
 Unit = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
 Seq = Annotated[int, Field(ge=0, le=2**53)]
 ClientTime = Annotated[float, Field(allow_inf_nan=False)]
+Deflection = Annotated[float, Field(ge=-1.0, le=1.0, allow_inf_nan=False)]
 
 
 class _Msg(BaseModel):
@@ -43,6 +44,19 @@ class PingMsg(_Msg):
 
     type: Literal["ping"]
     t_client_ms: ClientTime
+
+
+class StickMsg(_Msg):
+    """client -> server: joystick deflection (C1), x to the right of the view and y up it.
+
+    Each axis in [-1, 1] (a page sends ``-axes[3]`` of a standard gamepad for y); the server
+    applies the deadzone and integrates velocity = deflection x ``joystick.speed_m_s``.
+    """
+
+    type: Literal["stick"]
+    x: Deflection
+    y: Deflection
+    seq: Seq
 
 
 class HeartbeatMsg(_Msg):
@@ -72,8 +86,8 @@ class RearmMsg(_Msg):
     type: Literal["rearm"]
 
 
-ClientMessage = PointerMsg | PingMsg | HeartbeatMsg | ControlMsg | EstopMsg | RearmMsg
-CLIENT_TYPES = ("pointer", "ping", "heartbeat", "control", "estop", "rearm")
+ClientMessage = PointerMsg | PingMsg | StickMsg | HeartbeatMsg | ControlMsg | EstopMsg | RearmMsg
+CLIENT_TYPES = ("pointer", "ping", "stick", "heartbeat", "control", "estop", "rearm")
 _client_adapter: TypeAdapter[ClientMessage] = TypeAdapter(Annotated[ClientMessage, Field(discriminator="type")])
 
 

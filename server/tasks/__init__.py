@@ -1,0 +1,1 @@
+"""Swabbing tasks: geometry as data, autonomous playback, joystick input, live scoring, trials."""

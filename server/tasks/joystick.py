@@ -1,0 +1,62 @@
+"""Joystick baseline (C1): stick deflection -> velocity -> integrated position reference.
+
+Each axis: velocity = deflection x ``joystick.speed_m_s`` after a deadzone (rescaled so
+the output is continuous and full deflection still gives full speed). The stick's axes are
+the view's: +x moves the tool to the right of the picture, +y up it, whatever the camera's
+yaw. Integration restarts from the tool's own position whenever the stick leaves neutral,
+so a reference that the tool could not follow never winds up; the result is clamped to
+the workspace like every other reference.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import JoystickConfig, WorkspaceConfig
+from ..mapping import CameraModel, clamp_to_workspace
+
+
+def apply_deadzone(deflection: float, deadzone: float) -> float:
+    """Deflection in [-1, 1] with |d| <= deadzone read as 0, the rest rescaled to [0, 1]."""
+    d = min(max(deflection, -1.0), 1.0)
+    if abs(d) <= deadzone:
+        return 0.0
+    return float(np.sign(d)) * (abs(d) - deadzone) / (1.0 - deadzone)
+
+
+def view_axes_xy(camera: CameraModel) -> np.ndarray:
+    """2x2 matrix whose columns are the world x-y directions of image right and image up."""
+    axes = camera.rot[:2, :2].copy()  # camera x (image right) and y (image up), in world
+    norms = np.linalg.norm(axes, axis=0)
+    if np.any(norms < 1e-6):
+        raise ValueError("the camera does not look down on the surface")
+    return axes / norms
+
+
+class JoystickIntegrator:
+    """Turns stick samples into a workspace-clamped tool reference, one control tick at a time."""
+
+    def __init__(self, cfg: JoystickConfig, workspace: WorkspaceConfig, axes_xy: np.ndarray,
+                 start_xy_m: np.ndarray) -> None:
+        self.speed_m_s = cfg.speed_m_s
+        self.deadzone = cfg.deadzone
+        self.workspace = workspace
+        self.axes_xy = np.asarray(axes_xy, dtype=float)
+        self.reference_m = clamp_to_workspace(np.asarray(start_xy_m, dtype=float), workspace)
+        self.active = False
+
+    def velocity_m_s(self, stick_x: float, stick_y: float) -> np.ndarray:
+        """World x-y velocity for a stick deflection."""
+        per_axis = np.array([apply_deadzone(stick_x, self.deadzone), apply_deadzone(stick_y, self.deadzone)])
+        return self.axes_xy @ (per_axis * self.speed_m_s)
+
+    def step(self, stick_x: float, stick_y: float, tool_xy_m: np.ndarray, dt_s: float) -> np.ndarray:
+        """Advance one tick; returns the reference (x, y)."""
+        v = self.velocity_m_s(stick_x, stick_y)
+        moving = bool(np.any(v != 0.0))
+        if moving and not self.active:
+            self.reference_m = clamp_to_workspace(np.asarray(tool_xy_m, dtype=float)[:2], self.workspace)
+        self.active = moving
+        if moving:
+            self.reference_m = clamp_to_workspace(self.reference_m + v * dt_s, self.workspace)
+        return self.reference_m
