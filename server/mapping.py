@@ -108,7 +108,13 @@ class ReferenceLimiter:
             self.pos = np.array(target_xy_m, dtype=float)
             self.vel[:] = 0.0
             return self.pos
-        speed = min(self.v_max, math.sqrt(2 * self.a_max * dist))
+        # Fastest speed from which braking at a_max in whole ticks of dt_s still stops on the
+        # target: n ticks of a_max*dt_s velocity decrements cover a*dt^2*n(n+1)/2. (The
+        # continuous-time sqrt(2*a*dist) allows a little more, which near the target left a
+        # velocity the last tick could only kill with a jump of ~10 x a_max.)
+        a_dt = self.a_max * dt_s
+        n_ticks = math.sqrt(0.25 + 2 * dist / (a_dt * dt_s)) - 0.5
+        speed = min(self.v_max, a_dt * n_ticks)
         v_des = err / dist * speed if dist > 0 else np.zeros(2)
         dv = v_des - self.vel
         dv_norm = float(np.linalg.norm(dv))

@@ -40,6 +40,11 @@ def render_main(cfg_json: str, snapshot: SynchronizedArray, conn: Connection, st
     params = [cv2.IMWRITE_JPEG_QUALITY, cfg.render.jpeg_quality]
     period = 1.0 / cfg.render.fps
     nq = scene.model.nq
+    # Frame buffers allocated once. The encoder gets a contiguous BGR copy made by cvtColor:
+    # handing it the reversed view ``rgb[:, :, ::-1]`` made OpenCV convert it pixel by pixel
+    # (about 5 ms instead of 2 ms per 1280x720 frame on these machines).
+    rgb = np.empty((cfg.camera.height, cfg.camera.width, 3), dtype=np.uint8)
+    bgr = np.empty_like(rgb)
     next_t = time.perf_counter()
     while not stop.is_set():
         now = time.perf_counter()
@@ -53,9 +58,10 @@ def render_main(cfg_json: str, snapshot: SynchronizedArray, conn: Connection, st
         mujoco.mj_camlight(scene.model, data)
         t0 = time.perf_counter()
         renderer.update_scene(data, camera=scene.camera)
-        rgb = renderer.render()
+        renderer.render(out=rgb)
         t1 = time.perf_counter()
-        ok, jpeg = cv2.imencode(".jpg", rgb[:, :, ::-1], params)
+        cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR, dst=bgr)
+        ok, jpeg = cv2.imencode(".jpg", bgr, params)
         t2 = time.perf_counter()
         if ok:
             try:
