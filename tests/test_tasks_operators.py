@@ -77,7 +77,8 @@ def test_pilots_are_seeded(cfg, tasks):
 
 
 def test_touch_pilot_waits_for_a_tool_that_lags(cfg, tasks):
-    pilot = TouchPilot(world_path(tasks["sinusoid"]), HOME_XY_M, cfg.operators.touch, np.random.default_rng(0))
+    rng = np.random.default_rng(0)
+    pilot = TouchPilot(world_path(tasks["sinusoid"]), HOME_XY_M, cfg.operators.touch, rng)
     for _ in range(600):  # 10 s with a tool that never moves
         finger = pilot.step(HOME_XY_M, DT_S)
     lead = np.linalg.norm(finger - HOME_XY_M)

@@ -29,7 +29,8 @@ def test_sinusoid_amplitude_wavelength_and_length(cfg):
     s = cfg.tasks.sinusoid
     pts = sinusoid_points(SinusoidShape(type="sinusoid", amplitude_m=s.amplitude_m, wavelength_m=s.wavelength_m,
                                         periods=s.periods), cfg.tasks.sample_spacing_m)
-    assert pts[:, 1].max() == pytest.approx(0.100, abs=1e-6) and pts[:, 1].min() == pytest.approx(-0.100, abs=1e-6)
+    assert pts[:, 1].max() == pytest.approx(0.100, abs=1e-6)
+    assert pts[:, 1].min() == pytest.approx(-0.100, abs=1e-6)
     assert pts[0, 0] == pytest.approx(-0.2) and pts[-1, 0] == pytest.approx(0.2)  # two periods over 400 mm
     crossings = pts[:-1, 0][np.sign(pts[:-1, 1]) != np.sign(pts[1:, 1])]
     assert np.diff(crossings) == pytest.approx([0.1] * (len(crossings) - 1), abs=1e-3)  # half-wavelengths
@@ -54,7 +55,8 @@ def test_lawnmower_passes_are_75_mm_apart_and_serpentine(cfg):
 
 def test_lawnmower_refuses_a_footprint_that_leaves_gaps():
     with pytest.raises(TaskDefinitionError, match="cannot cover"):
-        lawnmower_corners(LawnmowerShape(type="lawnmower", size_m=(0.4, 0.2), pass_spacing_m=0.075), 0.03, 0.01)
+        shape = LawnmowerShape(type="lawnmower", size_m=(0.4, 0.2), pass_spacing_m=0.075)
+        lawnmower_corners(shape, 0.03, 0.01)
 
 
 def test_blended_corner_is_a_tangent_arc_of_the_radius():
@@ -103,7 +105,8 @@ def test_one_definition_gives_overlay_playback_and_target(tasks, cfg):
     assert ov["kind"] == "path" and ov["area"] is None
     assert pts[:, 2] == pytest.approx(np.full(len(pts), cfg.surface.height_m))
     path_world = tasks["sinusoid"].frame.to_world_xy(tasks["sinusoid"].path.points_m)
-    assert pts[0, :2] == pytest.approx(path_world[0], abs=1e-5) and pts[-1, :2] == pytest.approx(path_world[-1], abs=1e-5)
+    assert pts[0, :2] == pytest.approx(path_world[0], abs=1e-5)
+    assert pts[-1, :2] == pytest.approx(path_world[-1], abs=1e-5)
     fill = tasks["rectangle"].overlay()
     assert fill["kind"] == "fill" and len(fill["area"]) == 4 and len(fill["plan"]) > 100
     assert fill["speed_m_s"] == 0.025 and ov["speed_m_s"] == 0.015

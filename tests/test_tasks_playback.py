@@ -48,7 +48,8 @@ def test_constant_arc_length_speed(cfg, tasks, name, speed):
     assert np.max(np.abs(v[steady] / speed - 1)) < 2e-3
     # whole path time: L / v plus half a ramp at each end
     path_ticks = int((phases == "path").sum()) + 1
-    assert path_ticks * DT_S == pytest.approx(task.path.length_m / speed + cfg.tasks.playback.ramp_s, rel=2e-3)
+    expected_s = task.path.length_m / speed + cfg.tasks.playback.ramp_s
+    assert path_ticks * DT_S == pytest.approx(expected_s, rel=2e-3)
 
 
 def test_speed_holds_through_blended_corners(cfg, tasks):

@@ -39,7 +39,8 @@ class Playback:
         self.ramp_s = cfg.ramp_s
         self._from_m = np.asarray(start_xy_m, dtype=float)[:2].copy()
         distance = float(np.linalg.norm(path.start_m - self._from_m))
-        self.approach_s = max(cfg.approach_time_min_s, MINJERK_PEAK_OVER_MEAN * distance / cfg.approach_speed_m_s)
+        peak_limited_s = MINJERK_PEAK_OVER_MEAN * distance / cfg.approach_speed_m_s
+        self.approach_s = max(cfg.approach_time_min_s, peak_limited_s)
         self.phase: Phase = "approach"
         self.paused = False
         self.s_m = 0.0

@@ -43,12 +43,13 @@ class ArcPath:
     def point_at(self, s_m: float) -> np.ndarray:
         """Point at arc length s (clamped to the ends)."""
         s = min(max(s_m, 0.0), self.length_m)
-        return np.array([np.interp(s, self.s_m, self.points_m[:, 0]), np.interp(s, self.s_m, self.points_m[:, 1])])
+        return self.points_at(np.array([s]))[0]
 
     def points_at(self, s_m: np.ndarray) -> np.ndarray:
         """Points at many arc lengths, shape (n, 2)."""
         s = np.clip(np.asarray(s_m, dtype=float), 0.0, self.length_m)
-        return np.column_stack([np.interp(s, self.s_m, self.points_m[:, 0]), np.interp(s, self.s_m, self.points_m[:, 1])])
+        x, y = self.points_m.T
+        return np.column_stack([np.interp(s, self.s_m, x), np.interp(s, self.s_m, y)])
 
     def distance_m(self, p_m: np.ndarray) -> float:
         """Shortest distance from a point to the path (exact for the polyline)."""

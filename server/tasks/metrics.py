@@ -118,7 +118,8 @@ class TaskMetrics:
             self.target = self.grid.polygon_mask(task.area_m)
         else:
             self.target = self.grid.band_mask(scoring_points, self.radius_m)
-        self._scoring_path = ArcPath(scoring_points) if task.kind == "path" else None  # 2 mm chords: < 0.1 mm off
+        # 2 mm chords stay < 0.1 mm off the sinusoid and keep the per-tick distance cheap
+        self._scoring_path = ArcPath(scoring_points) if task.kind == "path" else None
         self.swabbed = self.grid.empty()
         self._last_painted: np.ndarray | None = None
         self._pending: np.ndarray | None = None
@@ -175,7 +176,8 @@ class TaskMetrics:
             completion_s=t,
             coverage_pct=100.0 * inside / target_cells,
             excess_pct=100.0 * outside / target_cells,
-            path_rms_mm=1e3 * math.sqrt(self._path_sq_m2s / t) if self._scoring_path is not None and t > 0 else None,
+            path_rms_mm=(1e3 * math.sqrt(self._path_sq_m2s / t)
+                         if self._scoring_path is not None and t > 0 else None),
             force_rms_err_n=math.sqrt(self._force_sq_n2s / t) if t > 0 else None,
             force_min_n=self._force_min_n if t > 0 else None,
             force_max_n=self._force_max_n if t > 0 else None,

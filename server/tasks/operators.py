@@ -45,7 +45,8 @@ class Noise:
     def step(self, dt_s: float) -> np.ndarray:
         if self.std > 0:
             decay = math.exp(-dt_s / self.tau_s)
-            self.value = self.value * decay + self.rng.normal(0.0, self.std * math.sqrt(1 - decay**2), self.value.shape)
+            kick = self.rng.normal(0.0, self.std * math.sqrt(1 - decay**2), self.value.shape)
+            self.value = self.value * decay + kick
         return self.value
 
 
@@ -86,15 +87,16 @@ class TouchPilot:
         normal = np.array([-tangent[1], tangent[0]])
         self.finger_m = self.finger_clean_m + normal * self._drift.step(dt_s)[0] + self._tremor.step(dt_s)
         end = self.route.point_at(self.route.length_m)
-        self.done = self.s_aim_m >= self.route.length_m and float(np.linalg.norm(tool - end)) <= self.cfg.max_lead_m
+        arrived = float(np.linalg.norm(tool - end)) <= self.cfg.max_lead_m
+        self.done = self.s_aim_m >= self.route.length_m and arrived
         return self.finger_m
 
 
 class JoystickPilot:
     """A thumb on a rate-controlled stick steering the tool along a route."""
 
-    def __init__(self, path: ArcPath, start_xy_m: np.ndarray, axes_xy: np.ndarray, cfg: JoystickOperatorConfig,
-                 rng: np.random.Generator) -> None:
+    def __init__(self, path: ArcPath, start_xy_m: np.ndarray, axes_xy: np.ndarray,
+                 cfg: JoystickOperatorConfig, rng: np.random.Generator) -> None:
         self.route, self.lead_in_m = route(path, start_xy_m)
         self.axes_xy = np.asarray(axes_xy, dtype=float)
         self.cfg = cfg
