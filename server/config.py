@@ -46,10 +46,10 @@ class SurfaceConfig(_Section):
     )
     radius_m: float = Field(0.2, ge=0.05, le=2.0, description="cylinder or sphere radius")
     stiffness_n_per_m: float = Field(2000.0, ge=300.0, le=50000.0, description="normal spring stiffness")
-    mass_kg: float = Field(0.3, gt=0.0, description="moving mass of the surface body (gravity-compensated)")
-    damping_ratio: float = Field(0.3, ge=0.0, description="of the surface body alone on its spring")
+    mass_kg: float = Field(1.0, gt=0.0, description="moving mass of the surface body (gravity-compensated)")
+    damping_ratio: float = Field(1.0, ge=0.0, description="of the surface body alone on its spring")
     contact_timeconst_s: float = Field(0.002, gt=0.0, description="solref time constant (>= 2 timesteps)")
-    contact_impedance: float = Field(0.99, gt=0.0, lt=1.0, description="solimp d0 = dmax (near 1 = stiff)")
+    contact_impedance: float = Field(0.95, gt=0.0, lt=1.0, description="solimp d0 = dmax (near 1 = stiff)")
     friction: float = Field(0.3, ge=0.0, description="Coulomb friction coefficient")
     rgba: tuple[float, float, float, float] = (0.62, 0.66, 0.70, 1.0)
 
@@ -59,7 +59,10 @@ class ToolConfig(_Section):
 
     shaft_length_m: float = Field(0.10, description="hand face to the tip's centre")
     shaft_radius_m: float = 0.008
-    tip_radii_m: tuple[float, float, float] = (0.014, 0.014, 0.010)
+    tip_radii_m: tuple[float, float, float] = Field((0.014, 0.014, 0.010), description="visual ellipsoid")
+    contact_radius_m: float = Field(
+        0.012, gt=0.0, description="the tip touches as a sphere of this radius, lowest point at the tip"
+    )
     mass_kg: float = 0.12
     sensor_offset_m: float = Field(0.005, description="F/T site below the hand origin")
 
@@ -76,7 +79,12 @@ class SimConfig(_Section):
     )
     joint_damping_nms_rad: tuple[float, ...] = (0.3, 0.3, 0.3, 0.3, 0.1, 0.1, 0.1)
     joint_armature_kgm2: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1, 0.05, 0.05, 0.05)
-    joint_frictionloss_nm: tuple[float, ...] = (0.2, 0.2, 0.2, 0.2, 0.1, 0.1, 0.1)
+    joint_frictionloss_nm: tuple[float, ...] = Field(
+        (0.2, 0.2, 0.2, 0.2, 0.1, 0.1, 0.1), description="Coulomb friction torque of each arm joint"
+    )
+    friction_smoothing_rad_s: float = Field(
+        0.02, gt=0.0, description="joint speed over which the friction torque reaches its level (tanh)"
+    )
 
 
 class SensorConfig(_Section):
@@ -152,7 +160,8 @@ class ForceConfig(_Section):
     """Normal force loop: admittance M_a zdd_d + B_a zd_d + K_a (z_d - z0) = F* - F, inner PD.
 
     Before the surface is known (approach, alignment, estimation ramp) the loop runs with
-    gains for a nominal stiffness; afterwards Kp = alpha k_est, Kd = 2 zeta sqrt(M Kp) with M
+    gains for a nominal stiffness, damped as if the surface were the hardest expected one
+    (K_d = 2 zeta sqrt(M (Kp + k_max))); afterwards Kp = alpha k_est, Kd = 2 zeta sqrt(M Kp) with M
     the arm's apparent mass along the normal, B_a = tau_force (alpha/(1+alpha)) k_est (the
     series stiffness of the inner loop and the surface sets the force-loop gain) and
     M_a = B_a tau_filter, so the force dynamics are the same on soft and hard surfaces.
@@ -165,6 +174,9 @@ class ForceConfig(_Section):
     alpha: float = Field(1.0, gt=0.0, description="Kp = alpha k_est")
     zeta: float = Field(1.0, ge=0.7, le=1.0, description="inner-loop damping ratio")
     nominal_stiffness_n_per_m: float = Field(3000.0, gt=0.0, description="assumed k before estimation")
+    prior_stiffness_max_n_per_m: float = Field(
+        50000.0, gt=0.0, description="before estimation K_d damps Kp + this, so hard surfaces do not ring"
+    )
     kp_min_n_per_m: float = Field(300.0, gt=0.0)
     kp_max_n_per_m: float = Field(20000.0, gt=0.0)
     force_time_constant_s: float = Field(0.04, gt=0.0, description="tau_force: closed force-loop time constant")
@@ -196,9 +208,10 @@ class ContactConfig(_Section):
 
 
 class AlignConfig(_Section):
-    """Surface lock: rotate the tool to null Mx, My (still) or the friction-free force tilt (sliding)."""
+    """Surface lock: null Mx, My at first contact (still), then hold, or follow the friction-free
+    force direction while sliding."""
 
-    lever_m: float = Field(0.0, ge=0.0, description="sensor to contact point; 0 = the tool model's tip offset")
+    lever_m: float = Field(0.0, ge=0.0, description="sensor to the tip's centre of curvature; 0 = from the tool")
     rate_gain_1_s: float = Field(8.0, gt=0.0, description="tilt rate per radian of tilt error while still")
     sliding_gain_1_s: float = Field(8.0, ge=0.0, description="the same while sliding (0 = hold)")
     rate_max_deg_s: float = Field(20.0, gt=0.0)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Config
-from .control.controller import Controller, home_configuration
+from .control.controller import ControlOutput, Controller, home_configuration
 from .control.model import ArmModel
 from .control.wrench import ToolCompensation
 from .mapping import InputMapper, MappedInput, ReferenceLimiter
@@ -196,7 +196,7 @@ class Runtime:
         self.robot.command(out.tau_nm)
         self.robot.advance()
         if step % SNAPSHOT_EVERY_STEPS == 0:
-            self._publish_snapshot(state, out.tip_pos_m, out.ref_pos_m, out.tau_nm)
+            self._publish_snapshot(state, out.tip_pos_m, out.ref_pos_m, out.tau_nm, out)
 
     def _supervise(self) -> None:
         """Apply the safety mode: anything but an attended operator freezes the reference."""
@@ -206,9 +206,15 @@ class Runtime:
                 self._stroke = None
                 self._target_xy = self.limiter.pos.copy()
 
-    def _publish_snapshot(self, state, tip_pos: np.ndarray, ref: np.ndarray, tau: np.ndarray | None = None) -> None:
-        rot = self.arm.sensor_rotation(state.q_rad)
-        wrench = self.compensation.contact_wrench(state.wrench_sensor, rot)
+    def _publish_snapshot(self, state, tip_pos: np.ndarray, ref: np.ndarray, tau: np.ndarray | None = None,
+                          out: ControlOutput | None = None) -> None:
+        if out is not None and out.wrench_tool is not None:  # the controller's tared, filtered reading
+            wrench, normal_force = out.wrench_tool, out.normal_force_n
+        else:
+            rot = self.arm.sensor_rotation(state.q_rad)
+            wrench = self.compensation.contact_wrench(state.wrench_sensor, rot)
+            normal_force = float(wrench[2])
+        control = _control_fields(out)
         now = time.perf_counter()
         self._rtf_window.append((now, state.t_s))
         (w0, s0), (w1, s1) = self._rtf_window[0], self._rtf_window[-1]
@@ -222,9 +228,10 @@ class Runtime:
                 "ee": [round(float(x), 5) for x in tip_pos],
                 "ref": [round(float(x), 5) for x in ref],
                 "target": [round(float(x), 5) for x in self._target_xy],
-                "normal_force": round(float(wrench[2]), 3),
+                "normal_force": round(float(normal_force), 3),
                 "wrench": [round(float(x), 3) for x in wrench],
-                "mode": "estop" if self.safety is SafetyMode.ESTOP else "free",
+                "mode": "estop" if self.safety is SafetyMode.ESTOP else control.pop("mode"),
+                **control,
                 "safety": self.safety.value,
                 "operator": self._stroke is not None,
                 "seq": self._input_seq,
@@ -288,3 +295,23 @@ class Runtime:
             header = {"type": "frame", "v": PROTOCOL_VERSION, "id": self.frames_rendered,
                       "t": state["t"], "seq": state["seq"], "state": state}
             self.frames.publish_threadsafe(self.frames_rendered, frame_message(header, jpeg))
+
+
+def _control_fields(out: ControlOutput | None) -> dict:
+    """The force controller's part of a state snapshot: mode, target, contact, k_est, gains."""
+    if out is None:
+        return {"mode": "free", "phase": "none", "target_force": 0.0, "contact": False, "k_est": None,
+                "gains": None, "normal": [0.0, 0.0, 1.0], "tilt_deg": 0.0}
+    g = out.gains
+    return {
+        "mode": out.mode,
+        "phase": out.phase,
+        "target_force": round(out.target_force_n, 3),
+        "contact": bool(out.in_contact),
+        "k_est": round(out.k_est_n_per_m, 1) if out.k_est_n_per_m else None,
+        "gains": {"kp": round(g.kp_n_per_m, 1), "kd": round(g.kd_ns_per_m, 2), "ba": round(g.ba_ns_per_m, 2),
+                  "ma": round(g.ma_kg, 4)} if g is not None else None,
+        "normal": [round(-float(x), 4) for x in out.pressing_axis] if out.pressing_axis is not None
+        else [0.0, 0.0, 1.0],
+        "tilt_deg": round(out.tilt_deg, 2),
+    }

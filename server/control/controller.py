@@ -1,22 +1,44 @@
-"""The torque law: tau = J^T F_imp + tau_null + g(q) + c(q, dq), then torque limits.
+"""The force controller: numbers in (joint state, wrist wrench, x-y reference), torques out.
 
-First form: the tool tip follows the operator's x-y reference at a hover height above the
-surface, pointing straight down. The normal direction is one term of the wrench so that the
-force-controlled normal (admittance) replaces it without touching the rest.
+One ``step`` per control period. The wrench is weight-compensated, tared over the first
+``tare_s`` in free space (which also measures the force noise), low-pass filtered, and turned
+into the normal force F_n = f . e_n along the task frame's pressing direction e_n (the
+reference tool axis). The mode machine (``contact``) decides what drives the normal depth
+reference z_d:
+
+* free: hover ``hover_height_m`` above the nominal surface height, tool straight down;
+* approach: z_d moves along e_n at ``approach_speed_m_s``;
+* contact / align: hold ``align_force_n`` and turn the tool to null Mx, My;
+* contact / estimate: the force ramp of the stiffness estimator, then gains from k_est;
+* contact / regulate: the admittance holds F* (or its profile) while the operator steers;
+* hold: after a contact loss, back off ``retract_m`` and stand still, then re-approach;
+* estop: gravity and joint braking only (latched).
+
+The tangential reference is the operator's x-y (rate-limited and filtered here), frozen at
+the touch point while aligning and estimating so the estimate sees indentation only.
 """
 
 from __future__ import annotations
 
+import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..config import Config
 from ..sim.robot import RobotState
-from .impedance import CartesianImpedance
+from .admittance import NormalAdmittance, NormalGains, gains_for_stiffness
+from .alignment import SurfaceAlignment
+from .contact import Mode, ModeMachine, Phase
+from .filters import LowPass, RunningStats
+from .hybrid import HybridTorque
 from .limits import TorqueLimiter
 from .model import ArmModel
-from .nullspace import NullSpacePosture
+from .stiffness import EstimationError, StiffnessEstimate, StiffnessEstimator
+from .wrench import ToolCompensation
+
+log = logging.getLogger("touchteleop.control")
 
 TOOL_DOWN = np.diag([1.0, -1.0, -1.0])  # tool z along world -z, hand x along world x
 
@@ -27,33 +49,266 @@ class ControlOutput:
     tip_pos_m: np.ndarray
     tip_rot: np.ndarray
     ref_pos_m: np.ndarray
+    mode: str = Mode.FREE.value
+    phase: str = Phase.NONE.value
+    normal_force_n: float = 0.0  # measured (filtered) force along e_n, positive pressing
+    target_force_n: float = 0.0
+    in_contact: bool = False
+    pressing_axis: np.ndarray | None = None  # e_n, world: the estimated inward surface normal
+    wrench_tool: np.ndarray | None = None  # contact wrench, sensor frame (N, N m)
+    tilt_deg: float = 0.0  # alignment error the controller measures
+    k_est_n_per_m: float | None = None
+    gains: NormalGains | None = None
 
 
 class Controller:
-    """Numbers in (joint state, x-y reference), torques out; no MuJoCo, no HTTP."""
+    """Hybrid impedance-admittance force controller with adaptive stiffness; no MuJoCo, no HTTP."""
 
     def __init__(self, cfg: Config, model: ArmModel, q0_rad: np.ndarray) -> None:
         self.cfg = cfg
+        c = cfg.controller
+        self.dt_s = cfg.sim.timestep_s
         self.model = model
-        self.impedance = CartesianImpedance(cfg.controller)
-        self.posture = NullSpacePosture(cfg.controller, q0_rad)
+        self.torque_law = HybridTorque(c, q0_rad, model.q_lower, model.q_upper)
         arm = model.compute(q0_rad, np.zeros(model.nq))
-        self.limiter = TorqueLimiter(cfg.controller, cfg.sim.timestep_s, arm.gravity_nm)
-        self.hover_z_m = cfg.surface.height_m + cfg.controller.hover_height_m
+        self.limiter = TorqueLimiter(c, self.dt_s, arm.gravity_nm)
+        self.compensation = ToolCompensation(cfg)
+        self._tare = RunningStats(6)
+        self._noise = RunningStats(1)
+        self.tared = False
+        self.force_noise_std_n = 0.0
+        self._wrench_filter = LowPass(1.0 / (2.0 * math.pi * c.force.wrench_filter_hz), self.dt_s)
+        self.machine = ModeMachine(c.contact, c.estimator.enabled)
+        self.alignment = SurfaceAlignment(c.align, alignment_lever_m(cfg), self.dt_s, TOOL_DOWN)
+        self.nominal_gains = gains_for_stiffness(
+            c.force.nominal_stiffness_n_per_m, arm.apparent_mass_kg(TOOL_DOWN[:, 2]), c.force,
+            c.force.prior_stiffness_max_n_per_m)
+        self.admittance = NormalAdmittance(self.nominal_gains, c.force)
+        self.estimator = StiffnessEstimator(c.estimator)
+        self.estimate: StiffnessEstimate | None = None
+        self.hover_z_m = cfg.surface.height_m + c.hover_height_m
+        self.admittance.hold(-self.hover_z_m)
+        self._ref_filter = LowPass(c.ref_filter_tau_s, self.dt_s)
+        self._ref_xy = arm.tip_pos_m[:2].copy()
+        self._hold_xy: np.ndarray | None = None
+        self._prev = (Mode.FREE, Phase.NONE)
+        self._target_n = 0.0
+        self._target_from_n = 0.0
+        self._approach_start_m = 0.0
+        self._estimate_t0 = 0.0
+        self._regulate_t0 = 0.0
+        self._engage_requested = c.contact.auto_engage
 
+    # ----- commands ---------------------------------------------------------------------
+    def engage(self) -> None:
+        """Ask for the approach (it starts once the sensor is tared)."""
+        self._engage_requested = True
+
+    def disengage(self, t_s: float) -> None:
+        """Back to free hover (the tool rises at the approach speed)."""
+        self._engage_requested = False
+        self.machine.disengage(t_s)
+
+    @property
+    def mode(self) -> Mode:
+        return self.machine.mode
+
+    @property
+    def phase(self) -> Phase:
+        return self.machine.phase
+
+    # ----- the control period -----------------------------------------------------------
     def step(self, state: RobotState, ref_xy_m: np.ndarray) -> ControlOutput:
-        q, dq = state.q_rad, state.dq_rad_s
+        c = self.cfg.controller
+        t, q, dq = state.t_s, state.q_rad, state.dq_rad_s
         arm = self.model.compute(q, dq)
         twist = arm.jacobian @ dq
-        ref = np.array([ref_xy_m[0], ref_xy_m[1], self.hover_z_m])
-        wrench = self.impedance.wrench(arm.tip_pos_m, arm.tip_rot, twist, ref, TOOL_DOWN)
-        tau = (
-            arm.jacobian.T @ wrench
-            + self.posture.torque(q, dq, arm.jacobian, arm.mass_matrix)
-            + arm.gravity_nm
-            + arm.coriolis_nm
+        wrench = self._contact_wrench(t, state.wrench_sensor, arm.sensor_rot)
+        force_w = arm.sensor_rot @ wrench[:3]
+        moment_w = arm.sensor_rot @ wrench[3:]
+        axis = self.alignment.axis.copy()
+        f_n = float(force_w @ axis)
+        z, zd = float(axis @ arm.tip_pos_m), float(axis @ twist[:3])
+
+        if self.machine.mode != Mode.ESTOP and self.torque_law.guard.must_stop(q, dq):
+            log.error("joint speed over %.2f rad/s: emergency stop", c.dq_estop_rad_s)
+            self.machine.estop(t)
+        if self.machine.mode == Mode.ESTOP:
+            tau = self.torque_law.stop_torque(arm, dq, c.dq_damping_nms_rad)
+            return self._output(self.limiter.apply(tau), arm, arm.tip_pos_m, f_n, wrench)
+        if self.machine.mode == Mode.FREE and self._engage_requested and self.tared \
+                and t >= c.contact.engage_delay_s:
+            self.machine.engage(t)
+        travel = z - self._approach_start_m
+        self.machine.update(t, f_n, travel, self.alignment.tilt_rad < math.radians(c.align.aligned_deg))
+        self._on_transition(t, arm, z, f_n)
+        self._run_mode(t, arm, twist, z, f_n, force_w, moment_w)
+
+        new_axis = self.alignment.axis  # alignment may have turned it: re-anchor the depth
+        self.admittance.shift(float((new_axis - axis) @ arm.tip_pos_m))
+        z, zd = float(new_axis @ arm.tip_pos_m), float(new_axis @ twist[:3])
+        f_pd = self.admittance.pd_force(z, zd)
+        ref_xy = self._tangential_ref(ref_xy_m, arm)
+        pos_ref = np.array([ref_xy[0], ref_xy[1], arm.tip_pos_m[2]])
+        task = self.torque_law.wrench(arm, twist, new_axis, pos_ref, self.alignment.rot_ref, f_pd)
+        tau = self.limiter.apply(self.torque_law.torque(arm, q, dq, task))
+        ref_point = pos_ref + (self.admittance.z_d - z) * new_axis
+        return self._output(tau, arm, ref_point, float(force_w @ new_axis), wrench)
+
+    # ----- pieces -----------------------------------------------------------------------
+    def _contact_wrench(self, t: float, raw: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """Weight-compensated, tared, filtered contact wrench (sensor frame)."""
+        if not self.tared:
+            self._tare.add(self.compensation.weight_compensated(raw, rot))
+            if t >= self.cfg.controller.contact.tare_s:
+                self.compensation.set_bias(self._tare.mean)
+                self._wrench_filter.reset(np.zeros(6))
+                self.tared = True
+            return np.zeros(6)
+        filtered = self._wrench_filter(self.compensation.contact_wrench(raw, rot))
+        if self.machine.mode == Mode.FREE:  # noise of the filtered normal force, contact-free
+            self._noise.add(filtered[2:3])
+            self.force_noise_std_n = float(self._noise.std[0])
+        return filtered
+
+    def _on_transition(self, t: float, arm, z: float, f_n: float) -> None:
+        c = self.cfg.controller
+        now = (self.machine.mode, self.machine.phase)
+        if now == self._prev:
+            return
+        mode, phase = now
+        log.info("mode %s/%s -> %s/%s at t=%.3f s (F_n %.2f N)", *(m.value for m in self._prev),
+                 mode.value, phase.value, t, f_n)
+        if mode == Mode.APPROACH:
+            self._approach_start_m = z
+            self._hold_xy = None
+        elif mode == Mode.HOLD:
+            self.admittance.hold(z - c.contact.retract_m)
+            self._hold_xy = arm.tip_pos_m[:2].copy()
+        elif mode == Mode.FREE:
+            self._hold_xy = None
+            self.admittance.hold(self.admittance.z_d)
+        elif mode == Mode.CONTACT:
+            if self._prev[0] == Mode.APPROACH:  # bumpless: z_d stays, the descent stops
+                self.admittance.reset(self.admittance.z_d)
+                self.admittance.z0 = z
+                self._target_n = f_n
+            if phase in (Phase.ALIGN, Phase.ESTIMATE) and self._hold_xy is None:
+                self._hold_xy = arm.tip_pos_m[:2].copy()
+            if phase == Phase.ESTIMATE:
+                self.estimator.reset()
+                self._estimate_t0 = t
+            elif phase == Phase.REGULATE:
+                self._hold_xy = None
+                self._regulate_t0 = t
+                self._target_from_n = self._target_n
+        self._prev = now
+
+    def _run_mode(self, t: float, arm, twist: np.ndarray, z: float, f_n: float,
+                  force_w: np.ndarray, moment_w: np.ndarray) -> None:
+        c = self.cfg.controller
+        mode, phase = self.machine.mode, self.machine.phase
+        dt = self.dt_s
+        if mode == Mode.FREE:
+            self._target_n = 0.0
+            hover = np.array([arm.tip_pos_m[0], arm.tip_pos_m[1], self.hover_z_m])
+            err = float(self.alignment.axis @ hover) - self.admittance.z_d
+            step = min(abs(err), c.contact.approach_speed_m_s * dt)
+            self.admittance.hold(self.admittance.z_d + math.copysign(step, err))
+            return
+        if mode == Mode.APPROACH:
+            self.admittance.move(c.contact.approach_speed_m_s, dt)
+            return
+        if mode == Mode.HOLD:
+            return
+        axis = self.alignment.axis
+        v_t = twist[:3] - float(twist[:3] @ axis) * axis
+        if phase == Phase.ALIGN:
+            self._target_n = self._toward(self._target_n, c.contact.align_force_n)
+            self.alignment.update(force_w, moment_w, arm.tip_rot[:, 2], v_t, still_allowed=True)
+        elif phase == Phase.ESTIMATE:
+            self._target_n = self._ramp_target(t)
+            self.estimator.add(t, f_n, z - self.admittance.z0)
+            e = c.estimator
+            elapsed = t - self._estimate_t0
+            if (elapsed >= e.ramp_s and f_n >= e.ramp_end_n) or elapsed >= e.ramp_s + e.ramp_hold_max_s:
+                self._finish_estimation(t, arm, z)
+        else:
+            self._target_n = self._regulate_target(t)
+            self.alignment.update(force_w, moment_w, arm.tip_rot[:, 2], v_t, still_allowed=False)
+        self.admittance.step_force(self._target_n - f_n, dt)
+
+    def _toward(self, value: float, goal: float) -> float:
+        """Move a force target toward a goal at the rate of the estimation ramp."""
+        e = self.cfg.controller.estimator
+        step = (e.ramp_end_n - e.ramp_start_n) / e.ramp_s * self.dt_s
+        return value + max(-step, min(step, goal - value))
+
+    def _ramp_target(self, t: float) -> float:
+        e = self.cfg.controller.estimator
+        s = min((t - self._estimate_t0) / e.ramp_s, 1.0)
+        return e.ramp_start_n + s * (e.ramp_end_n - e.ramp_start_n)
+
+    def _regulate_target(self, t: float) -> float:
+        """F* (or its profile), reached by a linear blend over ``profile_ramp_s``."""
+        f = self.cfg.controller.force
+        elapsed = t - self._regulate_t0
+        goal = f.target_n
+        if f.target_profile:
+            knots = np.asarray(f.target_profile, dtype=float)
+            goal = float(np.interp(elapsed, knots[:, 0], knots[:, 1]))
+        s = min(elapsed / self.cfg.controller.contact.profile_ramp_s, 1.0)
+        return self._target_from_n + s * (goal - self._target_from_n)
+
+    def _finish_estimation(self, t: float, arm, z: float) -> None:
+        f = self.cfg.controller.force
+        try:
+            self.estimate = self.estimator.estimate(self.force_noise_std_n)
+            mass = arm.apparent_mass_kg(self.alignment.axis)
+            gains = gains_for_stiffness(self.estimate.stiffness_n_per_m, mass, f)
+            log.info("k_est %.0f N/m (bands %s, %d samples); M %.2f kg -> Kp %.0f N/m, Kd %.1f N s/m, "
+                     "B_a %.1f N s/m, M_a %.3f kg", self.estimate.stiffness_n_per_m,
+                     self.estimate.band_stiffness_n_per_m, self.estimate.samples, mass,
+                     gains.kp_n_per_m, gains.kd_ns_per_m, gains.ba_ns_per_m, gains.ma_kg)
+        except EstimationError as exc:
+            log.warning("stiffness estimation failed (%s): keeping the nominal gains", exc)
+            gains = self.nominal_gains
+        self.admittance.set_gains(gains, z)
+        self.machine.estimation_done(t)
+
+    def _tangential_ref(self, ref_xy_m: np.ndarray, arm) -> np.ndarray:
+        """Operator reference, rate-limited and filtered; the touch point while it is held."""
+        c = self.cfg.controller
+        goal = self._hold_xy if self._hold_xy is not None else np.asarray(ref_xy_m, dtype=float)
+        delta = goal - self._ref_xy
+        dist = float(np.linalg.norm(delta))
+        max_step = c.ref_speed_max_m_s * self.dt_s
+        self._ref_xy = goal.copy() if dist <= max_step else self._ref_xy + delta * (max_step / dist)
+        return self._ref_filter(self._ref_xy)
+
+    def _output(self, tau: np.ndarray, arm, ref_point: np.ndarray, f_n: float, wrench: np.ndarray) -> ControlOutput:
+        return ControlOutput(
+            tau_nm=tau, tip_pos_m=arm.tip_pos_m, tip_rot=arm.tip_rot, ref_pos_m=ref_point,
+            mode=self.machine.mode.value, phase=self.machine.phase.value, normal_force_n=f_n,
+            target_force_n=self._target_n if self.machine.mode == Mode.CONTACT else 0.0,
+            in_contact=self.machine.detector.in_contact and self.machine.mode == Mode.CONTACT,
+            pressing_axis=self.alignment.axis.copy(), wrench_tool=wrench,
+            tilt_deg=math.degrees(self.alignment.tilt_rad),
+            k_est_n_per_m=self.estimate.stiffness_n_per_m if self.estimate else None,
+            gains=self.admittance.gains,
         )
-        return ControlOutput(self.limiter.apply(tau), arm.tip_pos_m, arm.tip_rot, ref)
+
+
+def tip_offset_m(cfg: Config) -> float:
+    """F/T sensor to the tool tip along the tool axis (the controller's tool model)."""
+    return cfg.tool.shaft_length_m + cfg.tool.tip_radii_m[2]
+
+
+def alignment_lever_m(cfg: Config) -> float:
+    """Sensor to the tip's centre of curvature (the tool model's rounded tip)."""
+    if cfg.controller.align.lever_m > 0.0:
+        return cfg.controller.align.lever_m
+    return tip_offset_m(cfg) - cfg.tool.contact_radius_m
 
 
 def home_configuration(cfg: Config, model: ArmModel) -> np.ndarray:

@@ -27,6 +27,13 @@ class ArmState:
     mass_matrix: np.ndarray  # (7, 7)
     gravity_nm: np.ndarray  # (7,)
     coriolis_nm: np.ndarray  # (7,) C(q, dq) dq
+    sensor_rot: np.ndarray  # (3, 3) F/T sensor frame in world
+
+    def apparent_mass_kg(self, direction: np.ndarray) -> float:
+        """Mass the tip shows along a unit world direction u: 1 / (u^T J_v M^-1 J_v^T u) (kg)."""
+        jv = self.jacobian[:3]
+        mobility = jv @ np.linalg.solve(self.mass_matrix, jv.T)
+        return float(1.0 / (direction @ mobility @ direction))
 
 
 class ArmModel:
@@ -75,6 +82,7 @@ class ArmModel:
             mass_matrix=mass,
             gravity_nm=gravity.copy(),
             coriolis_nm=d.nle - gravity,
+            sensor_rot=d.oMf[self.sensor_frame].rotation.copy(),
         )
 
     def tip_pose(self, q: np.ndarray) -> pin.SE3:

@@ -23,11 +23,17 @@ class ToolCompensation:
 
     def tare(self, raw_wrench: np.ndarray, rot_sensor_world: np.ndarray) -> None:
         """Take the current (contact-free) reading as zero, after weight compensation."""
-        self.bias = self._unbiased(raw_wrench, rot_sensor_world)
+        self.bias = self.weight_compensated(raw_wrench, rot_sensor_world)
+
+    def set_bias(self, bias: np.ndarray) -> None:
+        """Set the zero from an average of contact-free ``weight_compensated`` readings."""
+        self.bias = np.asarray(bias, dtype=float).copy()
 
     def contact_wrench(self, raw_wrench: np.ndarray, rot_sensor_world: np.ndarray) -> np.ndarray:
-        return self._unbiased(raw_wrench, rot_sensor_world) - self.bias
+        """Contact wrench (sensor frame): force the tool exerts (N), its moment about the sensor (N m)."""
+        return self.weight_compensated(raw_wrench, rot_sensor_world) - self.bias
 
-    def _unbiased(self, raw: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    def weight_compensated(self, raw: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """Raw reading with the tool's weight in the current orientation added back (not tared)."""
         weight = rot.T @ np.array([0.0, 0.0, -self.mass_kg * GRAVITY_M_S2])
         return np.concatenate([raw[:3] + weight, raw[3:] + np.cross(self.com_m, weight)])

@@ -3,7 +3,10 @@
 The Panda comes from example-robot-data's URDF (STL meshes, fingers removed, ``fusestatic``
 off so the hand frames survive). The swab is welded below the hand with a 6-axis
 force/torque site between them; the overhead camera looks straight down so that the image
-plane is parallel to the work surface.
+plane is parallel to the work surface. The work surface (``surfaces``) rides on a spring of
+known stiffness. With ``sim.plant_mismatch`` the arm joints get damping and armature that the
+controller's Pinocchio model does not have, as on a real arm (their friction loss is applied
+by ``SimRobot``).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import numpy as np
 
 from ..config import Config
 from .panda_urdf import ARM_JOINTS, HAND_BODY, panda_urdf_xml
+from .surfaces import SURFACE_GEOM, SURFACE_JOINT, SurfaceGeometry, add_surface
 
 TOOL_BODY = "swab"
 TOOL_TIP_SITE = "tool_tip"
@@ -23,7 +27,6 @@ FORCE_SENSOR = "ft_force"
 TORQUE_SENSOR = "ft_torque"
 CAMERA = "overhead"
 TIP_GEOM = "swab_tip"
-SURFACE_GEOM = "work_surface"
 
 _COMPILER = '<mujoco><compiler fusestatic="false" discardvisual="false" balanceinertia="false"/></mujoco>'
 _WHITE = (0.93, 0.93, 0.92, 1.0)
@@ -45,6 +48,8 @@ class Scene:
     camera: int
     tip_geom: int
     surface_geom: int
+    surface_qpos_adr: int
+    surface: SurfaceGeometry
 
 
 def camera_xmat(cfg: Config) -> np.ndarray:
@@ -66,6 +71,7 @@ def build_spec(cfg: Config) -> mujoco.MjSpec:
     spec.modelname = "touchteleop"
     spec.option.timestep = cfg.sim.timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # Coulomb's cone, not its pyramid
     spec.visual.global_.offwidth = max(cfg.camera.width, 640)
     spec.visual.global_.offheight = max(cfg.camera.height, 480)
     spec.visual.quality.shadowsize = 1024 if cfg.sim.light_shadows else 0
@@ -78,6 +84,11 @@ def build_spec(cfg: Config) -> mujoco.MjSpec:
         geom.rgba = _DARK if geom.parent.name in _DARK_LINKS else _WHITE
     _add_tool(spec, cfg)
     _add_workcell(spec, cfg)
+    if cfg.sim.plant_mismatch:
+        for i, name in enumerate(ARM_JOINTS):
+            joint = spec.joint(name)
+            joint.damping = [cfg.sim.joint_damping_nms_rad[i], 0.0, 0.0]
+            joint.armature = cfg.sim.joint_armature_kgm2[i]
     for i, name in enumerate(ARM_JOINTS):
         act = spec.add_actuator()
         act.name = f"motor{i + 1}"
@@ -112,11 +123,24 @@ def _add_tool(spec: mujoco.MjSpec, cfg: Config) -> None:
         density=0,
     )
     tool.add_geom(
-        name=TIP_GEOM,
+        name="swab_tip_visual",
         type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
         pos=[0, 0, t.shaft_length_m],
         size=list(t.tip_radii_m),
         rgba=[0.95, 0.95, 0.88, 1],
+        contype=0,
+        conaffinity=0,
+        density=0,
+    )
+    # The touching geom is a sphere: MuJoCo's ellipsoid-box collision flipped its contact normal
+    # from step to step (measured), a sphere's collisions with boxes and spheres are analytic.
+    tool.add_geom(
+        name=TIP_GEOM,
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        pos=[0, 0, tool_tip_offset_m(cfg) - t.contact_radius_m],
+        size=[t.contact_radius_m, 0, 0],
+        rgba=[0.95, 0.95, 0.88, 0],
+        group=3,
         contype=1,
         conaffinity=1,
         condim=3,
@@ -166,20 +190,13 @@ def _add_workcell(spec: mujoco.MjSpec, cfg: Config) -> None:
         pos=[0.3, 0.0, top - 0.02], size=[0.8, 0.9, 0.02],
         rgba=[0.55, 0.42, 0.3, 1], contype=0, conaffinity=0,
     )
-    plate_half = s.thickness_m / 2
     tex = spec.add_texture(
         name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
         rgb1=list(s.rgba[:3]), rgb2=[c * 0.9 for c in s.rgba[:3]], width=64, height=64,
     )
     mat = spec.add_material(name="surface_grid", texrepeat=[s.size_xy_m[0] / 0.1, s.size_xy_m[1] / 0.1])
     mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
-    world.add_geom(
-        name=SURFACE_GEOM, type=mujoco.mjtGeom.mjGEOM_BOX,
-        pos=[s.center_xy_m[0], s.center_xy_m[1], s.height_m - plate_half],
-        size=[s.size_xy_m[0] / 2, s.size_xy_m[1] / 2, plate_half],
-        material=mat.name, contype=1, conaffinity=1, condim=3, priority=1,
-        friction=[s.friction, 0.005, 0.0001],
-    )
+    add_surface(spec, s, mat.name)
     xmat = camera_xmat(cfg)
     world.add_camera(
         name=CAMERA, pos=camera_pos(cfg).tolist(),
@@ -190,6 +207,7 @@ def _add_workcell(spec: mujoco.MjSpec, cfg: Config) -> None:
 def build_scene(cfg: Config) -> Scene:
     """Compile the scene and look up the handles used on the hot path."""
     model = build_spec(cfg).compile()
+    slide = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, SURFACE_JOINT)
     jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ARM_JOINTS]
     sensor = lambda n: int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, n)])  # noqa: E731
     return Scene(
@@ -203,4 +221,6 @@ def build_scene(cfg: Config) -> Scene:
         camera=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, CAMERA),
         tip_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, TIP_GEOM),
         surface_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, SURFACE_GEOM),
+        surface_qpos_adr=int(model.jnt_qposadr[slide]),
+        surface=SurfaceGeometry.from_config(cfg.surface),
     )

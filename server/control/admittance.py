@@ -1,0 +1,113 @@
+"""Normal admittance and its inner position loop, along the task-frame normal.
+
+The depth coordinate z is the tip position along the pressing direction e_n (into the
+surface), so indentation and pressing force are both positive. The outer admittance turns
+the force error into a depth reference,
+
+    M_a zdd_d + B_a zd_d + K_a (z_d - z0) = F* - F        (N; M_a kg, B_a N s/m, K_a N/m),
+
+and a stiff inner PD tracks it with a virtual normal force
+
+    F_pd = K_p (z_d - z) + K_d (zd_d - zd)                  (N; K_p N/m, K_d N s/m),
+
+which the torque law maps through J^T along e_n. Saturations keep it safe: |zd_d| <=
+zd_speed_max and |F_pd| <= pd_force_max (z_d is pulled back so the stored deflection never
+exceeds it), so losing the surface cannot wind up a lunge.
+
+Gains follow the surface (``gains_for_stiffness``): K_p = alpha k, K_d = 2 zeta sqrt(M K_p)
+with M the arm's apparent mass along the normal; the inner loop and the surface act in
+series, k_s = k K_p / (k + K_p), and quasi-statically the force obeys
+B_a dF/dt = k_s (F* - F), so B_a = tau_force k_s gives the same force time constant on any
+surface, and M_a = tau_filter B_a adds a short low-pass on the force error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..config import ForceConfig
+
+
+@dataclass(frozen=True)
+class NormalGains:
+    """Gains of the normal loop for one surface stiffness."""
+
+    stiffness_n_per_m: float  # the surface stiffness they were chosen for
+    kp_n_per_m: float
+    kd_ns_per_m: float
+    ba_ns_per_m: float
+    ma_kg: float
+    ka_n_per_m: float
+
+
+def gains_for_stiffness(stiffness_n_per_m: float, apparent_mass_kg: float, cfg: ForceConfig,
+                        damped_stiffness_n_per_m: float = 0.0) -> NormalGains:
+    """K_p = alpha k (clamped), K_d = 2 zeta sqrt(M (K_p + k_damped)), B_a = tau_force k_s, M_a = tau_filter B_a.
+
+    ``damped_stiffness_n_per_m`` is 0 once k is known (the paper's K_d = 2 zeta sqrt(M K_p));
+    before, it is the hardest surface expected, so the first touch is damped on any surface.
+    """
+    if stiffness_n_per_m <= 0.0 or apparent_mass_kg <= 0.0:
+        raise ValueError("gains need a positive stiffness and apparent mass")
+    kp = min(max(cfg.alpha * stiffness_n_per_m, cfg.kp_min_n_per_m), cfg.kp_max_n_per_m)
+    kd = 2.0 * cfg.zeta * math.sqrt(apparent_mass_kg * (kp + damped_stiffness_n_per_m))
+    series = stiffness_n_per_m * kp / (stiffness_n_per_m + kp)
+    ba = cfg.force_time_constant_s * series
+    return NormalGains(stiffness_n_per_m, kp, kd, ba, cfg.filter_time_constant_s * ba, cfg.k_a_n_per_m)
+
+
+class NormalAdmittance:
+    """State (z_d, zd_d) of the depth reference and the inner PD that tracks it."""
+
+    def __init__(self, gains: NormalGains, cfg: ForceConfig) -> None:
+        self.gains = gains
+        self.zd_max = cfg.zd_speed_max_m_s
+        self.f_max = cfg.pd_force_max_n
+        self.z_d = 0.0
+        self.zd_d = 0.0
+        self.z0 = 0.0
+
+    def reset(self, z_d_m: float, zd_d_m_s: float = 0.0) -> None:
+        """Start from a depth reference (bumpless switches choose it); z0 is set there too."""
+        self.z_d, self.zd_d, self.z0 = z_d_m, zd_d_m_s, z_d_m
+
+    def shift(self, dz_m: float) -> None:
+        """Re-anchor after the normal rotated: the depth coordinate of the same point moved."""
+        self.z_d += dz_m
+        self.z0 += dz_m
+
+    def step_force(self, force_error_n: float, dt_s: float) -> None:
+        """Integrate M_a zdd_d = (F* - F) - B_a zd_d - K_a (z_d - z0) over one period."""
+        g = self.gains
+        if g.ma_kg > 0.0:  # semi-implicit in the damping, stable for any dt
+            self.zd_d = (self.zd_d * g.ma_kg + dt_s * (force_error_n - g.ka_n_per_m * (self.z_d - self.z0))) / (
+                g.ma_kg + dt_s * g.ba_ns_per_m
+            )
+        else:
+            self.zd_d = (force_error_n - g.ka_n_per_m * (self.z_d - self.z0)) / g.ba_ns_per_m
+        self.zd_d = min(max(self.zd_d, -self.zd_max), self.zd_max)
+        self.z_d += self.zd_d * dt_s
+
+    def move(self, speed_m_s: float, dt_s: float) -> None:
+        """Drive the reference at a set speed (approach, retract)."""
+        self.zd_d = speed_m_s
+        self.z_d += speed_m_s * dt_s
+
+    def hold(self, z_d_m: float) -> None:
+        """Stop the reference at a depth."""
+        self.z_d, self.zd_d = z_d_m, 0.0
+
+    def pd_force(self, z_m: float, zd_m_s: float) -> float:
+        """F_pd = K_p (z_d - z) + K_d (zd_d - zd), saturated, with z_d pulled back to match."""
+        g = self.gains
+        limit = self.f_max / g.kp_n_per_m
+        self.z_d = min(max(self.z_d, z_m - limit), z_m + limit)
+        force = g.kp_n_per_m * (self.z_d - z_m) + g.kd_ns_per_m * (self.zd_d - zd_m_s)
+        return min(max(force, -self.f_max), self.f_max)
+
+    def set_gains(self, gains: NormalGains, z_m: float) -> None:
+        """Swap gains bumplessly: keep the spring force K_p (z_d - z) by re-placing z_d."""
+        spring_n = self.gains.kp_n_per_m * (self.z_d - z_m)
+        self.gains = gains
+        self.z_d = z_m + spring_n / gains.kp_n_per_m

@@ -1,0 +1,130 @@
+"""Force controller against the simulator's ground truth: conventions, model, modes, safety."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from touchteleop.config import ContactConfig, load_config
+from touchteleop.control.contact import ContactDetector
+from touchteleop.control.model import ArmModel
+from touchteleop.control.wrench import ToolCompensation
+from touchteleop.sim.robot import SimRobot
+
+from test_control_support import new_episode, run_until_regulate
+
+IDEAL = ["sim.plant_mismatch=false", "sensor.noise_force_n=0", "sensor.noise_torque_nm=0", "sensor.bias=[0,0,0,0,0,0]"]
+
+
+def _static_reading(robot: SimRobot, push_on_tip_n: np.ndarray) -> np.ndarray:
+    """Sensor reading with the arm held still (qacc = 0) and a world force applied at the tip."""
+    m, d = robot.model, robot.data
+    tip = robot.scene.tool_tip_site
+    body = m.site_bodyid[tip]
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    d.xfrc_applied[:] = 0
+    d.xfrc_applied[body, :3] = push_on_tip_n
+    d.xfrc_applied[body, 3:] = np.cross(d.site_xpos[tip] - d.xipos[body], push_on_tip_n)
+    d.qvel[:] = 0
+    d.qacc[:] = 0
+    mujoco.mj_inverse(m, d)
+    return d.sensordata[:6].copy()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_tool_weight_compensated_and_known_load_reads_positive_pressing(seed: int) -> None:
+    """At several orientations the compensated wrench is zero; a known push along the tool reads +F."""
+    cfg = load_config(None, IDEAL + ["surface.height_m=-0.5"])  # surface out of reach
+    arm = ArmModel(cfg)
+    q = np.asarray(cfg.sim.q_home_rad) + np.random.default_rng(seed).uniform(-0.4, 0.4, 7)
+    robot = SimRobot(cfg, q)
+    comp = ToolCompensation(cfg)
+    rot = arm.sensor_rotation(q)
+    assert np.allclose(comp.contact_wrench(_static_reading(robot, np.zeros(3)), rot), 0.0, atol=1e-6)
+    axis = rot[:, 2]  # tool axis, toward the tip
+    w = comp.contact_wrench(_static_reading(robot, -4.0 * axis), rot)  # surface pushes back: tool presses 4 N
+    assert w[2] == pytest.approx(4.0, abs=1e-6)
+    assert np.allclose(w[[0, 1, 3, 4, 5]], 0.0, atol=1e-6)
+    side = rot[:, 0]  # a sideways load at the tip: force along -x, moment about the sensor L x F
+    w = comp.contact_wrench(_static_reading(robot, -1.0 * side), rot)
+    lever = cfg.tool.shaft_length_m + cfg.tool.tip_radii_m[2]
+    assert w[0] == pytest.approx(1.0, abs=1e-6)
+    assert w[4] == pytest.approx(lever * 1.0, abs=1e-6)
+
+
+def test_pinocchio_model_matches_mujoco() -> None:
+    cfg = load_config(None, IDEAL)
+    arm = ArmModel(cfg)
+    rng = np.random.default_rng(3)
+    robot = SimRobot(cfg, np.asarray(cfg.sim.q_home_rad))
+    m, d = robot.model, robot.data
+    for _ in range(3):
+        q = np.asarray(cfg.sim.q_home_rad) + rng.uniform(-0.5, 0.5, 7)
+        dq = rng.uniform(-0.5, 0.5, 7)
+        d.qpos[robot.scene.arm_qpos_adr] = q
+        d.qvel[:] = 0
+        d.qvel[robot.scene.arm_dof_adr] = dq
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        dofs = robot.scene.arm_dof_adr
+        s = arm.compute(q, dq)
+        assert np.allclose(s.mass_matrix, full[np.ix_(dofs, dofs)], atol=1e-9)
+        assert np.allclose(s.gravity_nm + s.coriolis_nm, d.qfrc_bias[dofs], atol=1e-9)
+        assert np.allclose(s.tip_pos_m, d.site_xpos[robot.scene.tool_tip_site], atol=1e-12)
+
+
+def test_contact_detector_hysteresis_does_not_chatter() -> None:
+    """A noisy force hovering around the threshold switches a bounded number of times."""
+    c = ContactConfig()
+    det = ContactDetector(c)
+    rng = np.random.default_rng(0)
+    t = np.arange(0, 5.0, 0.001)
+    force = 0.5 * (c.threshold_n + c.release_n) + rng.normal(0.0, 0.15, t.size)  # in the band
+    for ti, fi in zip(t, force):
+        det.update(float(ti), float(fi))
+    assert det.switches <= 4
+    det.reset(False)
+    for ti in t[:20]:
+        det.update(float(ti), c.threshold_n + 0.1)
+    assert det.in_contact  # a clean press does make contact after the dwell
+
+
+def test_flat_contact_holds_target_and_respects_limits() -> None:
+    """Default scenario (noise + mismatched plant): approach, estimate, hold 5 N still."""
+    cfg = load_config()
+    ep = run_until_regulate(cfg, timeout_s=7.0)
+    ep.run(1.5)
+    hold = np.asarray(ep.true_force_n[-800:])
+    target = cfg.controller.force.target_n
+    assert np.sqrt(np.mean((hold - target) ** 2)) <= 0.25
+    assert np.all(ep.max_torque_nm <= np.asarray(cfg.controller.tau_max_nm) + 1e-9)
+    assert ep.max_torque_rate_nm_s <= cfg.controller.tau_rate_max_nm_s * (1 + 1e-9)
+    switches = sum(1 for a, b in zip(ep.modes, ep.modes[1:]) if a.split("/")[0] != b.split("/")[0])
+    assert switches <= 3  # free -> approach -> contact, no chattering
+
+
+def test_lost_contact_never_lunges_down() -> None:
+    """The surface vanishes under a 5 N press: the tool must not dive after it."""
+    cfg = load_config()
+    ep = run_until_regulate(cfg, timeout_s=7.0)
+    ep.run(0.5)
+    z_at_loss = ep.tip_z_m[-1]
+    ep.robot.set_surface_enabled(False)
+    ep.run(1.0)
+    dz = z_at_loss - min(ep.tip_z_m[-1000:])
+    assert "hold/none" in ep.modes[-1000:]
+    assert dz <= 0.003  # never more than 3 mm below where the surface was
+    down_speed = -np.diff(ep.tip_z_m[-1000:]) / cfg.sim.timestep_s
+    assert down_speed.max() <= cfg.controller.force.zd_speed_max_m_s
+
+
+@pytest.mark.xfail(strict=True, reason="known open problem: the alignment at first contact makes the stiff "
+                   "frictional contact chatter (measured peak 10.4 N on the default flat surface)")
+def test_first_touch_overshoot_within_20_percent() -> None:
+    cfg = load_config()
+    ep = run_until_regulate(cfg, timeout_s=7.0)
+    first_touch = [f for f, m in zip(ep.true_force_n, ep.modes) if m in ("approach/none", "contact/align")]
+    assert max(first_touch) <= 1.2 * cfg.controller.force.target_n

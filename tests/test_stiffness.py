@@ -1,0 +1,41 @@
+"""Stiffness estimator: bands, RANSAC with intercept, weights; and recovery in the simulator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from touchteleop.config import EstimatorConfig, load_config
+from touchteleop.control.stiffness import EstimationError, StiffnessEstimator
+
+from test_control_support import run_until_regulate
+
+
+def test_ransac_with_intercept_ignores_offset_and_outliers() -> None:
+    rng = np.random.default_rng(1)
+    est = StiffnessEstimator(EstimatorConfig())
+    k_true, offset_m = 8000.0, 2e-4  # a wrong contact point shifts every indentation
+    for i, f in enumerate(np.linspace(1.0, 10.0, 200)):
+        f_meas = f + rng.normal(0.0, 0.03)
+        if i % 17 == 0:
+            f_meas += 2.0  # outliers
+        est.add(i * 0.005, f_meas, f / k_true + offset_m)
+    result = est.estimate(force_noise_std_n=0.03)
+    assert result.stiffness_n_per_m == pytest.approx(k_true, rel=0.03)
+    assert all(k is not None for k in result.band_stiffness_n_per_m)
+
+
+def test_no_samples_is_an_error() -> None:
+    with pytest.raises(EstimationError):
+        StiffnessEstimator(EstimatorConfig()).estimate(0.05)
+
+
+@pytest.mark.parametrize("stiffness", [500.0, 30000.0])
+def test_stiffness_recovered_against_the_simulator(stiffness: float) -> None:
+    """Soft and hard plate on a spring of known k: |k_est / k - 1| within the issue's targets."""
+    cfg = load_config(None, [f"surface.stiffness_n_per_m={stiffness}"])
+    ep = run_until_regulate(cfg, timeout_s=7.0)
+    assert ep.controller.estimate is not None
+    err = abs(ep.controller.estimate.stiffness_n_per_m / stiffness - 1.0)
+    assert err <= (0.10 if stiffness <= 10000 else 0.30)
+    assert ep.max_torque_rate_nm_s <= cfg.controller.tau_rate_max_nm_s * (1 + 1e-9)
