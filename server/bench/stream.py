@@ -30,6 +30,7 @@ import math
 import os
 import platform
 import random
+import secrets
 import socket
 import subprocess
 import sys
@@ -69,17 +70,23 @@ class Console:
     proc: subprocess.Popen
     port: int
     log_path: str
+    token: str
 
     @property
     def url(self) -> str:
         return f"http://127.0.0.1:{self.port}"
 
     @property
-    def ws_url(self) -> str:
+    def ws_base(self) -> str:
         return f"ws://127.0.0.1:{self.port}/ws"
 
+    @property
+    def ws_url(self) -> str:
+        return f"{self.ws_base}?token={self.token}"
+
     def get(self, path: str, timeout_s: float = 5.0) -> dict:
-        with urllib.request.urlopen(self.url + path, timeout=timeout_s) as r:
+        req = urllib.request.Request(self.url + path, headers={"Authorization": f"Bearer {self.token}"})
+        with urllib.request.urlopen(req, timeout=timeout_s) as r:
             return json.loads(r.read())
 
 
@@ -93,7 +100,9 @@ def _free_port() -> int:
 def console(config_path: str | None, overrides: list[str]) -> Iterator[Console]:
     """Run ``touchteleop serve`` until it renders frames; stop it afterwards."""
     port = _free_port()
-    cmd = [sys.executable, "-m", "touchteleop", "serve", "--port", str(port), "--log-level", "warning"]
+    token = secrets.token_urlsafe(16)
+    cmd = [sys.executable, "-m", "touchteleop", "serve", "--port", str(port), "--log-level", "warning",
+           "--token", token]
     if config_path:
         cmd += ["--config", config_path]
     for item in overrides:
@@ -102,7 +111,7 @@ def console(config_path: str | None, overrides: list[str]) -> Iterator[Console]:
     env = dict(os.environ)
     env.setdefault("MUJOCO_GL", "egl")
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env)
-    c = Console(proc, port, log.name)
+    c = Console(proc, port, log.name, token)
     try:
         deadline = time.monotonic() + SERVER_START_S
         while True:
@@ -256,7 +265,12 @@ class LatencyResult:
 
 
 async def latency_phase(c: Console, cfg, seconds: float) -> LatencyResult:
-    """Drive a pointer stroke on the tool; time each input to the first frame reflecting it."""
+    """Drive a pointer stroke on the tool as the operator; time each input to its first frame.
+
+    The client is the project's own (``touchteleop.client``): it takes control and keeps the
+    heartbeat going, as the page does, so inputs go the same way a tablet's go.
+    """
+    from ..client import connect
     from ..mapping import CameraModel
 
     camera = CameraModel(cfg)
@@ -267,66 +281,41 @@ async def latency_phase(c: Console, cfg, seconds: float) -> LatencyResult:
         raise RuntimeError("the console's camera differs from the bench's config")
     render_period_s = 1.0 / cfg.render.fps
     samples_ms: list[float] = []
-    rejected = timeouts = 0
-    seen_seq = -1
-    seen = asyncio.Condition()
-    seen_at = [0.0]  # arrival time of the frame that raised seen_seq
-
-    async with ws_connect(c.ws_url, max_size=None, compression=None) as ws:
-
-        async def read() -> None:
-            nonlocal seen_seq, rejected
-            async for msg in ws:
-                if isinstance(msg, bytes):
-                    header, _ = split_frame(msg)
-                    if header["seq"] > seen_seq:
-                        arrived = time.perf_counter()
-                        async with seen:
-                            seen_seq = header["seq"]
-                            seen.notify_all()
-                            seen_at[0] = arrived
-                else:
-                    m = json.loads(msg)
-                    if m.get("type") == "input" and not m.get("accepted", True):
-                        rejected += 1
-                    elif m.get("type") == "error":
-                        raise RuntimeError(f"console refused a bench input: {m}")
-
-        reader = asyncio.ensure_future(read())
-        try:
-            await asyncio.sleep(WARMUP_S)
-            ee = np.array(c.get("/api/state")["ee"], dtype=float)
-            centre = ee[:2] - np.array([STROKE_RADIUS_M, 0.0])  # the stroke starts on the tool
-            w0, s0, _ = await _sim_clock(c)
-            seq = 0
-            step_rad = STROKE_STEP_M / STROKE_RADIUS_M
-            t_end = time.perf_counter() + seconds
-            while time.perf_counter() < t_end or len(samples_ms) < LATENCY_MIN_SAMPLES:
-                if time.perf_counter() > t_end + 3 * seconds:
-                    break
-                seq += 1
-                angle = (seq - 1) * step_rad
-                p = np.array([*(centre + STROKE_RADIUS_M * np.array([math.cos(angle), math.sin(angle)])), ee[2]])
-                u, v = camera.project(p)
-                msg = {"type": "pointer", "v": 1, "phase": "down" if seq == 1 else "move", "id": 1,
-                       "u": float(u), "v": float(v), "seq": seq, "t_client_ms": time.time() * 1e3}
-                t_send = time.perf_counter()
-                await ws.send(json.dumps(msg))
-                try:
-                    async with seen:
-                        await asyncio.wait_for(seen.wait_for(lambda: seen_seq >= seq), LATENCY_TIMEOUT_S)
-                    samples_ms.append((seen_at[0] - t_send) * 1e3)
-                except asyncio.TimeoutError:
-                    timeouts += 1
-                await asyncio.sleep(random.uniform(0.0, render_period_s))
-            w1, s1, _ = await _sim_clock(c)
-            seq += 1
-            await ws.send(json.dumps({"type": "pointer", "v": 1, "phase": "up", "id": 1,
-                                      "u": float(u), "v": float(v), "seq": seq}))
-        finally:
-            reader.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await reader
+    timeouts = 0
+    async with connect(c.ws_base, c.token) as op:
+        await op.take_control()
+        await asyncio.sleep(WARMUP_S)
+        ee = np.array((await asyncio.to_thread(c.get, "/api/state"))["ee"], dtype=float)
+        centre = ee[:2] - np.array([STROKE_RADIUS_M, 0.0])  # the stroke starts on the tool
+        step_rad = STROKE_STEP_M / STROKE_RADIUS_M
+        w0, s0, _ = await _sim_clock(c)
+        t_end = time.perf_counter() + seconds
+        n = 0
+        u = v = 0.5
+        while time.perf_counter() < t_end or len(samples_ms) < LATENCY_MIN_SAMPLES:
+            if time.perf_counter() > t_end + 3 * seconds:
+                break
+            angle = n * step_rad
+            p = np.array([*(centre + STROKE_RADIUS_M * np.array([math.cos(angle), math.sin(angle)])), ee[2]])
+            u, v = (float(x) for x in camera.project(p))
+            op.frame_event.clear()
+            t_send = time.perf_counter()
+            seq = await op.pointer("down" if n == 0 else "move", u, v)
+            n += 1
+            try:
+                async with asyncio.timeout(LATENCY_TIMEOUT_S):
+                    while op.frame_header is None or op.frame_header["seq"] < seq:
+                        await op.frame_event.wait()
+                        op.frame_event.clear()
+                samples_ms.append((time.perf_counter() - t_send) * 1e3)
+            except TimeoutError:
+                timeouts += 1
+            if op.errors:
+                raise RuntimeError(f"the console refused a bench input: {op.errors[0]}")
+            await asyncio.sleep(random.uniform(0.0, render_period_s))
+        w1, s1, _ = await _sim_clock(c)
+        await op.pointer("up", u, v)
+        rejected = sum(1 for t in op.texts if t.get("type") == "input" and not t.get("accepted", True))
     return LatencyResult(samples_ms, rejected, timeouts, (s1 - s0) / (w1 - w0))
 
 
@@ -344,7 +333,7 @@ def measure_size(width: int, height: int, args: argparse.Namespace) -> dict:
     """All figures for one image size: default render rate, then the renderer uncapped."""
     base = list(args.set or []) + [f"camera.width={width}", f"camera.height={height}"]
     cfg = load_config(args.config, base)
-    out: dict = {"render_fps_cap": cfg.render.fps}
+    out: dict = {"render_fps_cap": cfg.render.fps, "load_avg_1min_start": os.getloadavg()[0]}
     with console(args.config, base) as c:
         one = asyncio.run(stream_phase(c, 1, args.seconds))
         many = asyncio.run(stream_phase(c, N_CLIENTS, args.seconds))
@@ -378,6 +367,8 @@ def measure_size(width: int, height: int, args: argparse.Namespace) -> dict:
         encode_ms_uncapped=free.encode_ms,
         rtf_uncapped=free.rtf,
         client_errors=one.client_errors + many.client_errors,
+        server_fps_5=many.render_fps,
+        load_avg_1min_end=os.getloadavg()[0],
     )
     return out
 
@@ -385,7 +376,7 @@ def measure_size(width: int, height: int, args: argparse.Namespace) -> dict:
 ROWS: tuple[tuple[str, str, str], ...] = (
     ("render ms (median)", "render_ms", "{:.1f}"),
     ("encode ms (median)", "encode_ms", "{:.1f}"),
-    ("fps rendered by the server", "server_fps", "{:.1f}"),
+    ("fps rendered, 1 / 5 client phase", ("server_fps", "server_fps_5"), "{:.1f} / {:.1f}"),
     ("fps, 1 client", "fps", "{:.1f}"),
     ("fps, 5 clients (mean/slowest)", ("fps_5_mean", "fps_5_min"), "{:.1f} / {:.1f}"),
     ("rtf, 1 / 5 clients / latency run", ("rtf_1", "rtf_5", "rtf_latency"), "{:.3f} / {:.3f} / {:.3f}"),
@@ -396,6 +387,7 @@ ROWS: tuple[tuple[str, str, str], ...] = (
     (f"uncapped render.fps={UNCAPPED_FPS:g}: fps", "fps_uncapped", "{:.1f}"),
     ("  uncapped: render / encode ms", ("render_ms_uncapped", "encode_ms_uncapped"), "{:.1f} / {:.1f}"),
     ("  uncapped: rtf", "rtf_uncapped", "{:.3f}"),
+    ("machine load avg (1 min), start / end", ("load_avg_1min_start", "load_avg_1min_end"), "{:.1f} / {:.1f}"),
 )
 
 
@@ -407,7 +399,7 @@ def format_table(results: dict[str, dict], seconds: float) -> str:
         f"touchteleop bench stream: {platform.machine()} {os.cpu_count()} CPUs, "
         f"{platform.processor() or platform.system()}, MUJOCO_GL={backend}, "
         f"render.fps={cap:g}, {seconds:g} s per phase",
-        f"{'':38s}" + "".join(f"{n:>22s}" for n in names),
+        f"{'':40s}" + "".join(f"{n:>24s}" for n in names),
     ]
     for label, keys, fmt in ROWS:
         cells = []
@@ -418,7 +410,7 @@ def format_table(results: dict[str, dict], seconds: float) -> str:
                 cells.append(fmt.format(*vals))
             except (ValueError, TypeError):
                 cells.append(" / ".join(str(v) for v in vals))
-        lines.append(f"{label:38s}" + "".join(f"{cell:>22s}" for cell in cells))
+        lines.append(f"{label:40s}" + "".join(f"{cell:>24s}" for cell in cells))
     return "\n".join(lines)
 
 
