@@ -100,9 +100,9 @@ def _free_port() -> int:
 def console(config_path: str | None, overrides: list[str]) -> Iterator[Console]:
     """Run ``touchteleop serve`` until it renders frames; stop it afterwards."""
     port = _free_port()
-    token = secrets.token_urlsafe(16)
+    token = secrets.token_hex(16)  # (a urlsafe token may start with "-", which argparse takes for an option)
     cmd = [sys.executable, "-m", "touchteleop", "serve", "--port", str(port), "--log-level", "warning",
-           "--token", token]
+           f"--token={token}"]
     if config_path:
         cmd += ["--config", config_path]
     for item in overrides:
