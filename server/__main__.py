@@ -62,6 +62,18 @@ def cmd_bench_stream(args: argparse.Namespace) -> int:
     return run(args)
 
 
+def cmd_check_control(args: argparse.Namespace) -> int:
+    from .check.control import run
+
+    return run(args)
+
+
+def cmd_bench_control(args: argparse.Namespace) -> int:
+    from .bench.control import run
+
+    return run(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="touchteleop", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -92,6 +104,23 @@ def build_parser() -> argparse.ArgumentParser:
     stream.add_argument("--seconds", type=float, default=6.0, help="measurement time per case")
     stream.add_argument("--json", action="store_true", help="print one JSON object on the last line")
     stream.set_defaults(func=cmd_bench_stream)
+    control = bench_sub.add_parser("control", help="force-control matrix with two baselines, against ground truth")
+    common(control)
+    control.add_argument("--quick", action="store_true", help="a small subset of the matrix")
+    control.add_argument("--jobs", type=int, default=2, help="parallel episode processes (default 2)")
+    control.add_argument("--markdown", action="store_true", help="also print the tables as Markdown")
+    control.add_argument("--json", action="store_true", help="print one JSON object on the last line")
+    control.set_defaults(func=cmd_bench_control)
+
+    check = sub.add_parser("check", help="headless checks that print measured figures")
+    check_sub = check.add_subparsers(dest="check", required=True)
+    from .check.control import add_arguments as check_control_arguments
+
+    check_control = check_sub.add_parser(
+        "control", help="one force-control episode on a surface (approach, ramp, hold, sweep), ground truth")
+    common(check_control)
+    check_control_arguments(check_control)
+    check_control.set_defaults(func=cmd_check_control)
     return parser
 
 

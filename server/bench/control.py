@@ -1,0 +1,273 @@
+"""``touchteleop bench control``: the force controller over a matrix of surfaces, with baselines.
+
+Every case is one scored episode of ``touchteleop.check.episode`` (approach, estimation ramp,
+2 s hold, then a lead-in and a 0.10 m stroke across the surface's centre at the case's
+speed), scored against the simulator's ground truth. The matrix is
+
+    stiffness {500, 2000, 10000, 30000} N/m x surface {flat, incline 15 deg, cylinder R 0.2 m}
+    x sweep speed {0.02, 0.05} m/s x F/T sensing delay {0, 5} ms
+
+for three drivers: the adaptive controller, the same controller with fixed gains (estimator
+off: gains for its nominal stiffness), and plain Cartesian impedance pressing a fixed depth
+into the surface as modelled (``DepthImpedance``). The issue's targets (for the adaptive
+controller; the baselines are marked against the same limits for comparison):
+
+* RMS force error while sliding <= 0.25 N up to 2 kN/m, <= 0.5 N above;
+* first-contact overshoot <= 20 % over F*; zero contact losses;
+* |k_est / k - 1| <= 10 % up to 10 kN/m, <= 30 % above (adaptive only);
+* alignment (static and sliding) <= 3 deg on flat and inclined, <= 5 deg on curved surfaces.
+
+Cases run in ``--jobs`` worker processes (default 2). ``--quick`` runs a small subset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import platform
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+
+import numpy as np
+
+from ..check.control import json_safe
+
+STIFFNESSES = (500.0, 2000.0, 10000.0, 30000.0)
+SURFACES: tuple[tuple[str, dict], ...] = (
+    ("flat", {}),
+    ("incline", {"angle_deg": 15.0}),
+    ("cylinder", {"radius_m": 0.2}),
+)
+SPEEDS = (0.02, 0.05)
+DELAYS = (0.0, 5.0)
+DRIVERS = ("adaptive", "fixed", "impedance")
+QUICK = {"stiffness": (500.0, 30000.0), "surface": ("flat", "cylinder"), "speed": (0.05,), "delay": (0.0,)}
+
+
+def cases(quick: bool) -> list[dict]:
+    """The matrix (or its quick subset), slowest cases first so the workers finish together."""
+    ks = QUICK["stiffness"] if quick else STIFFNESSES
+    surfaces = [s for s in SURFACES if not quick or s[0] in QUICK["surface"]]
+    speeds = QUICK["speed"] if quick else SPEEDS
+    delays = QUICK["delay"] if quick else DELAYS
+    out = []
+    for speed in sorted(speeds):
+        for name, extra in surfaces:
+            for k in ks:
+                for delay in delays:
+                    for driver in DRIVERS:
+                        out.append(dict(surface=name, stiffness_n_per_m=k, speed_m_s=speed, delay_ms=delay,
+                                        driver=driver, **extra))
+    return out
+
+
+def _worker_init() -> None:
+    logging.basicConfig(level=logging.WARNING)
+    logging.getLogger("touchteleop").setLevel(logging.ERROR)
+
+
+def run_case(case: dict, config_path: str | None = None, overrides: list[str] | None = None) -> dict:
+    """One scored episode (runs in a worker process)."""
+    from ..check.episode import Scenario, passed, run_scenario, targets
+
+    sc = Scenario(**case)
+    try:
+        r = run_scenario(sc.config(config_path, overrides), sc)
+    except Exception as exc:  # a crashed case is reported as a failed row, not a crashed bench
+        return {"case": case, "error": f"{type(exc).__name__}: {exc}", "pass": False}
+    r["case"] = case
+    r["targets"] = {k: {"limit": lim, "pass": ok} for k, (lim, ok) in targets(r).items()}
+    r["pass"] = passed(r)
+    return r
+
+
+def cell_key(case: dict) -> tuple:
+    return (case["surface"], case["stiffness_n_per_m"], case["speed_m_s"], case["delay_ms"])
+
+
+def surface_label(case: dict) -> str:
+    if case["surface"] == "incline":
+        return f"incline {case.get('angle_deg', 15):g}deg"
+    if case["surface"] == "cylinder":
+        return f"cylinder R{case.get('radius_m', 0.2):g}"
+    return case["surface"]
+
+
+# ----- tables ----------------------------------------------------------------------------
+
+def _num(r: dict, key: str, fmt: str) -> str:
+    v = r.get(key)
+    if v is None:
+        return "-"
+    text = fmt.format(v)
+    ok = (r.get("targets") or {}).get(key, {}).get("pass")
+    return text + ("!" if ok is False else "")
+
+
+def _verdict(r: dict) -> str:
+    if r.get("error"):
+        return "ERROR"
+    return "pass" if r["pass"] else "FAIL"
+
+
+ADAPTIVE_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("k_est err %", "k_err_pct", "{:+.1f}"),
+    ("overshoot %", "overshoot_pct", "{:+.0f}"),
+    ("settle s", "settle_s", "{:.2f}"),
+    ("RMS N", "rms_force_err_n", "{:.3f}"),
+    ("max N", "max_force_err_n", "{:.2f}"),
+    ("losses", "contact_losses", "{:d}"),
+    ("align st deg", "align_err_deg_static", "{:.1f}"),
+    ("align sl deg", "align_err_deg_sliding", "{:.1f}"),
+    ("tau N m", "max_torque_nm", "{:.0f}"),
+    ("dtau N m/s", "max_torque_rate_nm_s", "{:.0f}"),
+)
+
+
+def _case_cells(case: dict) -> list[str]:
+    return [surface_label(case), f"{case['stiffness_n_per_m']:g}", f"{case['speed_m_s']:g}",
+            f"{case['delay_ms']:g}"]
+
+
+CASE_HEADERS = ["surface", "k N/m", "v m/s", "delay ms"]
+
+
+def adaptive_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
+    headers = CASE_HEADERS + [c[0] for c in ADAPTIVE_COLUMNS] + ["result"]
+    body = []
+    for r in rows:
+        if r["case"]["driver"] != "adaptive":
+            continue
+        body.append(_case_cells(r["case"]) + [_num(r, key, fmt) for _, key, fmt in ADAPTIVE_COLUMNS]
+                    + [_verdict(r)])
+    return headers, body
+
+
+def comparison_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
+    """Per matrix cell: adaptive / fixed gains / depth impedance side by side."""
+    by_cell: dict[tuple, dict[str, dict]] = {}
+    for r in rows:
+        by_cell.setdefault(cell_key(r["case"]), {})[r["case"]["driver"]] = r
+    metrics = (("RMS N", "rms_force_err_n", "{:.2f}"), ("overshoot %", "overshoot_pct", "{:+.0f}"),
+               ("losses", "contact_losses", "{:d}"), ("align sl deg", "align_err_deg_sliding", "{:.1f}"))
+    headers = CASE_HEADERS + [f"{m[0]} a/f/i" for m in metrics] + ["result a/f/i"]
+    body = []
+    for key in by_cell:
+        group = by_cell[key]
+        case = next(iter(group.values()))["case"]
+        cells = _case_cells(case)
+        for _, k, fmt in metrics:
+            cells.append(" / ".join(_num(group[d], k, fmt) if d in group else "-" for d in DRIVERS))
+        cells.append(" / ".join(_verdict(group[d]) if d in group else "-" for d in DRIVERS))
+        body.append(cells)
+    return headers, body
+
+
+def format_text(headers: list[str], body: list[list[str]]) -> str:
+    widths = [max(len(h), *(len(row[i]) for row in body)) if body else len(h) for i, h in enumerate(headers)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(headers, widths))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in body]
+    return "\n".join(lines)
+
+
+def format_markdown(headers: list[str], body: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(headers) + " |", "|" + "|".join("---:" for _ in headers) + "|"]
+    lines += ["| " + " | ".join(row) + " |" for row in body]
+    return "\n".join(lines)
+
+
+# ----- summary ---------------------------------------------------------------------------
+
+def summary(rows: list[dict], wall_s: float, jobs: int, quick: bool, load: tuple[float, float]) -> dict:
+    out: dict = {
+        "cases": len(rows), "quick": quick, "jobs": jobs, "wall_s": wall_s, "cpus": os.cpu_count(),
+        "machine": platform.machine(), "load_avg_1min_start": load[0], "load_avg_1min_end": load[1],
+    }
+    for d in DRIVERS:
+        rs = [r for r in rows if r["case"]["driver"] == d]
+        ok = [r for r in rs if not r.get("error")]
+        rms = [r["rms_force_err_n"] for r in ok if r.get("rms_force_err_n") is not None]
+        out[d] = {
+            "rows": len(rs),
+            "passed": sum(1 for r in rs if r.get("pass")),
+            "errors": sum(1 for r in rs if r.get("error")),
+            "rms_force_err_n_median": float(np.median(rms)) if rms else None,
+            "rms_force_err_n_max": float(np.max(rms)) if rms else None,
+            "contact_losses_total": sum(r.get("contact_losses", 0) for r in ok),
+            "overshoot_pct_max": max((r["overshoot_pct"] for r in ok if r.get("overshoot_pct") is not None),
+                                     default=None),
+            "targets_passed": {
+                key: f"{sum(1 for r in ok if r['targets'][key]['pass'])}/"
+                     f"{sum(1 for r in ok if r['targets'][key]['pass'] is not None)}"
+                for key in (ok[0]["targets"] if ok else {})
+            },
+        }
+    return out
+
+
+def format_summary(s: dict) -> str:
+    lines = [f"summary: {s['cases']} episodes in {s['wall_s']:.0f} s wall on {s['cpus']} CPUs ({s['jobs']} jobs), "
+             f"load avg {s['load_avg_1min_start']:.1f} -> {s['load_avg_1min_end']:.1f}"]
+    names = {"adaptive": "adaptive controller", "fixed": "fixed gains (no adaptation)",
+             "impedance": "plain impedance, fixed depth"}
+    for d in DRIVERS:
+        x = s[d]
+        if not x["rows"]:
+            continue
+        med = x["rms_force_err_n_median"]
+        mx = x["rms_force_err_n_max"]
+        lines.append(
+            f"  {names[d]:30s} rows passed {x['passed']}/{x['rows']}"
+            + (f", errors {x['errors']}" if x["errors"] else "")
+            + (f"; RMS sliding median {med:.3f} N, worst {mx:.3f} N" if med is not None else "")
+            + f"; contact losses {x['contact_losses_total']}")
+        lines.append("    targets met: " + ", ".join(f"{k} {v}" for k, v in x["targets_passed"].items()))
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.jobs < 1:
+        raise ValueError("--jobs must be at least 1")
+    todo = cases(args.quick)
+    load0 = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    rows: list[dict] = []
+    print(f"touchteleop bench control: {len(todo)} episodes, {args.jobs} jobs ...", file=sys.stderr, flush=True)
+    with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn"),
+                             initializer=_worker_init) as pool:
+        futures = {pool.submit(run_case, c, args.config, list(args.set or [])): c for c in todo}
+        for n, fut in enumerate(as_completed(futures), 1):
+            r = fut.result()
+            rows.append(r)
+            c = r["case"]
+            print(f"  [{n}/{len(todo)}] {c['driver']:9s} {surface_label(c):14s} k {c['stiffness_n_per_m']:>6g} "
+                  f"v {c['speed_m_s']:g} delay {c['delay_ms']:g}: {_verdict(r)}", file=sys.stderr, flush=True)
+    index = {json.dumps(c, sort_keys=True): i for i, c in enumerate(todo)}
+    rows.sort(key=lambda r: (r["case"]["surface"] != "flat", r["case"]["surface"], r["case"]["stiffness_n_per_m"],
+                             r["case"]["speed_m_s"], r["case"]["delay_ms"],
+                             index.get(json.dumps(r["case"], sort_keys=True), 0)))
+    wall = time.perf_counter() - t0
+    s = summary(rows, wall, args.jobs, args.quick, (load0, os.getloadavg()[0]))
+    print(f"touchteleop bench control: {platform.machine()}, {os.cpu_count()} CPUs, "
+          f"{'quick subset' if args.quick else 'full matrix'}; force = simulator contact force, "
+          f"alignment vs analytic normal; '!' = target missed")
+    print("\nadaptive controller (targets: RMS <= 0.25 N up to 2 kN/m, <= 0.5 N above; overshoot <= 20 %; "
+          "0 losses; |k err| <= 10 % up to 10 kN/m, <= 30 % above; align <= 3 deg planar, <= 5 deg curved)")
+    tables = [adaptive_table(rows), comparison_table(rows)]
+    print(format_text(*tables[0]))
+    print("\nbaselines beside it: a = adaptive, f = fixed gains (no adaptation), i = plain impedance at a fixed depth")
+    print(format_text(*tables[1]))
+    print()
+    print(format_summary(s))
+    if getattr(args, "markdown", False):
+        for t in tables:
+            print()
+            print(format_markdown(*t))
+    if args.json:
+        slim = [{k: v for k, v in r.items() if k != "scenario"} for r in rows]
+        print(json.dumps(json_safe({"rows": slim, "summary": s}), allow_nan=False))
+    return 0

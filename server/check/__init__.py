@@ -1,0 +1,1 @@
+"""Headless checks: controller + simulator episodes scored against the simulator's ground truth."""
