@@ -16,7 +16,7 @@ import uuid
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
+from fastapi import Body, FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, PlainTextResponse, RedirectResponse, Response
 
 from . import protocol
@@ -29,6 +29,7 @@ from .runtime import Runtime
 from .safety import SafetyMode
 from .session import Client, Session, SessionError
 from .stream import ClientChannel
+from .trials import TrialError
 
 log = logging.getLogger("touchteleop.app")
 DEFAULT_STATIC = Path(__file__).resolve().parent.parent / "web" / "static"
@@ -87,7 +88,9 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
     async def lifespan(app: FastAPI):
         rt.frames.bind(asyncio.get_running_loop())
         rt.start()
+        trials = asyncio.create_task(pump_trials())
         yield
+        trials.cancel()
         rt.stop()
 
     app = FastAPI(title="touchteleop", lifespan=lifespan)
@@ -159,6 +162,68 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
         broadcast_session()
         return JSONResponse({"ok": True})
 
+    # ----- trials ---------------------------------------------------------------------------
+    def trial_response(command, *args) -> JSONResponse:
+        try:
+            return JSONResponse(command(*args))
+        except TrialError as exc:
+            return JSONResponse({"error": exc.code, "message": str(exc)}, status_code=409)
+
+    def full_access(request: Request) -> JSONResponse | None:
+        if request.state.access is not Access.FULL:
+            return JSONResponse({"error": "read_only", "message": "trials need the access token"}, status_code=403)
+        return None
+
+    @app.get("/api/tasks")
+    async def api_tasks() -> JSONResponse:
+        """Every task: name, kind, playback speed, swab, and its overlay (path, area, plan) in world points."""
+        return JSONResponse({"tasks": rt.trials.overlays()})
+
+    @app.get("/api/trial")
+    async def api_trial() -> JSONResponse:
+        """The trial now (status, live score, swept area) and the last result."""
+        return JSONResponse(rt.trials.describe())
+
+    @app.post("/api/trial/start")
+    async def api_trial_start(request: Request, task: str = Body(max_length=40),
+                              mode: str = Body(max_length=20)) -> JSONResponse:
+        """Start a trial of ``task`` in ``mode`` (touch, joystick, autonomous); autonomous needs an attended operator."""
+        if (denied := full_access(request)) is not None:
+            return denied
+        safety = rt.supervisor.evaluate(time.monotonic())
+        if safety is SafetyMode.ESTOP:
+            return JSONResponse({"error": "estop_active", "message": "re-arm first"}, status_code=409)
+        if mode == "autonomous" and (session.operator_id is None or safety is not SafetyMode.ATTENDED):
+            return JSONResponse({"error": "no_operator", "message": "an autonomous trial runs only while the "
+                                 "operator holds control with the page open"}, status_code=409)
+        return trial_response(rt.trials.start, task, mode, rt.tip_xy_m)
+
+    @app.post("/api/trial/{command}")
+    async def api_trial_command(request: Request, command: str) -> JSONResponse:
+        """``pause``, ``resume`` (autonomous), ``finish`` (touch, joystick) or ``abort`` the running trial."""
+        if (denied := full_access(request)) is not None:
+            return denied
+        commands = {"pause": rt.trials.pause, "resume": rt.trials.resume, "finish": rt.trials.finish,
+                    "abort": rt.trials.abort}
+        if command not in commands:
+            return JSONResponse({"error": "not_found"}, status_code=404)
+        return trial_response(commands[command])
+
+    async def pump_trials() -> None:
+        """Broadcast the live trial a few times a second, and each result once (saving it)."""
+        seen = 0
+        while True:
+            await asyncio.sleep(1.0 / cfg.tasks.live_hz)
+            seen, live, record = rt.trials.poll(seen)
+            if live is not None:
+                text = protocol.trial(live)
+                for conn in connections.values():
+                    conn.channel.send_text(text)
+            if record is not None:
+                text = protocol.result(record, Path(rt.trials.last_file).name if rt.trials.last_file else None)
+                for conn in connections.values():
+                    conn.channel.send_text(text)
+
     @app.get("/healthz")
     async def healthz() -> dict:
         return {"ok": True, "frames": rt.frames_rendered, "renderer": rt.render_backend,
@@ -210,6 +275,14 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
     input_line = DelayLine(cfg.link.input_delay_ms, cfg.link.input_jitter_ms, cfg.link.input_loss,
                            apply_pointer, rng)
 
+    def apply_stick(item: tuple[Connection, protocol.StickMsg]) -> None:
+        conn, msg = item
+        if session.is_operator(conn.client.id):
+            rt.stick(conn.client.id, msg)
+
+    stick_line = DelayLine(cfg.link.input_delay_ms, cfg.link.input_jitter_ms, cfg.link.input_loss,
+                           apply_stick, rng)
+
     def handle(conn: Connection, msg: protocol.ClientMessage) -> None:
         cid = conn.client.id
         now = time.monotonic()
@@ -227,12 +300,24 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
                 refuse(conn, "not_operator", "take control before driving")
             elif rt.supervisor.evaluate(now) is SafetyMode.ESTOP:
                 refuse(conn, "estop_active", "the emergency stop is pressed: re-arm first")
+            elif msg.phase in ("down", "move") and rt.trials.drives_reference():
+                refuse(conn, "trial_autonomous", "an autonomous trial is driving: pause or abort it first")
             else:
                 rt.supervisor.operator_seen(now)
                 pending_inputs[msg.seq] = now
                 while len(pending_inputs) > 256:
                     pending_inputs.pop(next(iter(pending_inputs)))
                 input_line.push((conn, msg))
+        elif isinstance(msg, protocol.StickMsg):
+            if not session.is_operator(cid):
+                refuse(conn, "not_operator", "take control before driving")
+            elif rt.supervisor.evaluate(now) is SafetyMode.ESTOP:
+                refuse(conn, "estop_active", "the emergency stop is pressed: re-arm first")
+            elif rt.trials.drives_reference():
+                refuse(conn, "trial_autonomous", "an autonomous trial is driving: pause or abort it first")
+            else:
+                rt.supervisor.operator_seen(now)
+                stick_line.push((conn, msg))
         elif isinstance(msg, protocol.ControlMsg):
             try:
                 if msg.action == "take":

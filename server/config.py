@@ -363,6 +363,10 @@ class TasksConfig(_Section):
     contact_on_n: float = Field(0.8, gt=0.0, description="contact begins above this normal force")
     contact_off_n: float = Field(0.3, ge=0.0, description="contact is lost below this (hysteresis)")
     timeout_s: float = Field(900.0, gt=0.0, description="a trial that runs longer is stopped and scored")
+    results_dir: str = Field("results", description="each trial's record is saved here as JSON")
+    live_hz: float = Field(4.0, gt=0.0, le=50.0, description="live score, HUD and swept-area updates per second")
+    mask_cell_m: float = Field(0.01, gt=0.0, description="cell of the swept-area image sent to the page")
+    contact_wait_s: float = Field(15.0, gt=0.0, description="headless: longest wait for contact before a trial")
     sinusoid: SinusoidTaskConfig = SinusoidTaskConfig()
     rectangle: FillTaskConfig = FillTaskConfig()
     playback: PlaybackConfig = PlaybackConfig()
@@ -379,6 +383,11 @@ class JoystickConfig(_Section):
 
     speed_m_s: float = Field(0.025, gt=0.0, description="tool speed per axis at full deflection")
     deadzone: float = Field(0.1, ge=0.0, lt=1.0, description="share of full deflection read as zero")
+    stale_s: float = Field(0.25, gt=0.0, description="a stick not refreshed this long reads as centred")
+    send_hz: float = Field(40.0, gt=0.0, le=120.0, description="page: stick messages per second while deflected")
+    axes: tuple[int, int] = Field((2, 3), description="page: gamepad axes for x and y (standard mapping: right stick)")
+    invert_y: bool = Field(True, description="page: gamepad y is down-positive; invert it to get y up the view")
+    key_deflection: float = Field(1.0, gt=0.0, le=1.0, description="page: deflection of an arrow key")
 
 
 class TouchOperatorConfig(_Section):

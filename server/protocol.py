@@ -145,6 +145,16 @@ def input_result(seq: int, accepted: bool, reason: str) -> str:
     return json.dumps({"type": "input", "v": PROTOCOL_VERSION, "seq": seq, "accepted": accepted, "reason": reason})
 
 
+def trial(live: dict | None) -> str:
+    """server -> client, a few times a second while a trial runs and on every change of it."""
+    return json.dumps({"type": "trial", "v": PROTOCOL_VERSION, "trial": live})
+
+
+def result(record: dict, file: str | None) -> str:
+    """server -> client, once when a trial ends: its record, as saved to ``file``."""
+    return json.dumps({"type": "result", "v": PROTOCOL_VERSION, "result": record, "file": file})
+
+
 def frame_message(header: dict, jpeg: bytes) -> bytes:
     """server -> client binary frame: header = {type: frame, v, id, t, seq, state}."""
     head = json.dumps(header, separators=(",", ":")).encode()

@@ -6,7 +6,11 @@
 
 Input arrives from the web layer (another thread) through ``pointer``; it is mapped at once
 and leaves a target that the control loop reads under a lock. Data flows one way:
-input -> mapping -> controller -> robot -> state -> stream.
+input -> mapping -> controller -> robot -> state -> stream. A stick (``stick``) and an
+autonomous trial (``trials``) write the same target from inside the control loop.
+
+Headless (``step``): no threads and no renderer, the control loop ticks as fast as it
+computes, for command-line trials and tests.
 """
 
 from __future__ import annotations
@@ -21,15 +25,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Config
+from .control.contact import Mode, Phase
 from .control.controller import ControlOutput, Controller, home_configuration
 from .control.model import ArmModel
 from .control.wrench import ToolCompensation
 from .mapping import InputMapper, MappedInput, ReferenceLimiter
-from .protocol import PROTOCOL_VERSION, PointerMsg, frame_message
+from .protocol import PROTOCOL_VERSION, PointerMsg, StickMsg, frame_message
 from .safety import SafetyMode, Supervisor
 from .sim.renderer import SNAPSHOT_HEADER, render_main
 from .sim.robot import SimRobot
 from .stream import FrameHub
+from .trials import StickInput, TrialManager
 
 log = logging.getLogger("touchteleop.runtime")
 
@@ -62,6 +68,12 @@ class Runtime:
         self.frames = FrameHub()
         self.supervisor = Supervisor(cfg.safety)
         self.safety = SafetyMode.RELEASED
+        self.trials = TrialManager(cfg, cfg.controller.force.target_n)
+        self.sticks = StickInput(cfg, self.mapper.camera, tip0[:2])
+        self._stick_client: str | None = None
+        self._steps = 0  # headless ticks
+        self._sim_t_s = 0.0
+        self._regulating = False
 
         self._lock = threading.Lock()
         self._target_xy = tip0[:2].copy()
@@ -131,16 +143,42 @@ class Runtime:
             self._input_seq = msg.seq
             return result
 
+    def stick(self, client_id: str, msg: StickMsg) -> bool:
+        """Store one stick deflection (integrated by the control loop); False if ignored."""
+        if self.supervisor.evaluate(time.monotonic()) is SafetyMode.ESTOP:
+            return False
+        self._stick_client = client_id
+        self.sticks.set(msg.x, msg.y, time.monotonic())
+        with self._lock:
+            self._input_seq = msg.seq
+        return True
+
     def release(self, client_id: str) -> None:
-        """A client went away: end its stroke (the reference stays where it is)."""
+        """A client went away: end its stroke and centre its stick (the reference stays)."""
         with self._lock:
             if self._stroke is not None and self._stroke.client_id == client_id:
                 self._stroke = None
+        if self._stick_client == client_id:
+            self.sticks.set(0.0, 0.0, time.monotonic())
 
     # ----- state ------------------------------------------------------------------------
     def state(self) -> dict:
         with self._lock:
             return dict(self._state)
+
+    @property
+    def sim_time_s(self) -> float:
+        return self._sim_t_s
+
+    @property
+    def regulating(self) -> bool:
+        """The force controller is in contact and holding the target force."""
+        return self._regulating
+
+    @property
+    def tip_xy_m(self) -> np.ndarray:
+        with self._lock:
+            return self._tip_xy.copy()
 
     def frame_seq(self, frame_id: int) -> int:
         """The last input sequence number that frame ``frame_id`` reflects (0 if unknown)."""
@@ -167,9 +205,19 @@ class Runtime:
             "d_max": c.mapping.d_max_m,
             "render": c.render.model_dump(),
             "safety": {"heartbeat_period_s": c.safety.heartbeat_period_s, "spectator_estop": c.safety.spectator_estop},
+            "tasks": self.trials.catalogue(),
+            "joystick": c.joystick.model_dump(),
         }
 
     # ----- physics ----------------------------------------------------------------------
+    def step(self, ticks: int) -> None:
+        """Headless: run control ticks now, as fast as they compute (never with ``start``)."""
+        if self._threads:
+            raise RuntimeError("the runtime's own loop is running: headless steps would race it")
+        for _ in range(ticks):
+            self._tick(self._steps)
+            self._steps += 1
+
     def _physics_loop(self) -> None:
         steps = 0
         t0 = time.perf_counter()
@@ -195,8 +243,23 @@ class Runtime:
         out = self.controller.step(state, ref_xy)
         self.robot.command(out.tau_nm)
         self.robot.advance()
+        self._drive(state.t_s, out)
         if step % SNAPSHOT_EVERY_STEPS == 0:
             self._publish_snapshot(state, out.tip_pos_m, out.ref_pos_m, out.tau_nm, out)
+
+    def _drive(self, t_s: float, out: ControlOutput) -> None:
+        """The trial slot and the stick: score this tick, and take their reference if they give one."""
+        self._sim_t_s = t_s
+        self._regulating = out.mode == Mode.CONTACT and out.phase == Phase.REGULATE
+        attended = self.safety is SafetyMode.ATTENDED
+        tip_xy = out.tip_pos_m[:2]
+        ref = self.trials.tick(t_s, tip_xy, out.normal_force_n, attended, self.safety is SafetyMode.ESTOP,
+                               self._regulating)
+        if ref is None and not self.trials.drives_reference():
+            ref = self.sticks.step(tip_xy, time.monotonic(), self.dt_s, attended)
+        if ref is not None:
+            with self._lock:
+                self._target_xy = ref
 
     def _supervise(self) -> None:
         """Apply the safety mode: anything but an attended operator freezes the reference."""
@@ -237,6 +300,7 @@ class Runtime:
                 "seq": self._input_seq,
                 "rtf": round(rtf, 3),
                 "tau": [round(float(x), 2) for x in tau] if tau is not None else None,
+                "trial": self.trials.summary(),
             }
             self._state = snap
             self._snapshots[sid] = snap

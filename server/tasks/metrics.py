@@ -131,6 +131,13 @@ class TaskMetrics:
         self._in_contact = False
         self._contact_losses = 0
 
+    def swabbing_target(self, tip_xy_m: np.ndarray, normal_force_n: float) -> bool:
+        """Whether the swab presses hard enough to count, with its centre on a target cell."""
+        if normal_force_n < self.swab_force_n:
+            return False
+        i, j = np.floor((np.asarray(tip_xy_m, dtype=float)[:2] - self.grid.lo_m) / self.grid.cell_m).astype(int)
+        return 0 <= i < self.grid.n[0] and 0 <= j < self.grid.n[1] and bool(self.target[i, j])
+
     def add(self, tip_xy_m: np.ndarray, normal_force_n: float, dt_s: float) -> None:
         """One control tick: tip position in surface coordinates, force pressing in (N)."""
         p = np.asarray(tip_xy_m, dtype=float)[:2]

@@ -8,9 +8,12 @@ answers with the tool target to set, or None to leave it. Its driver is the cond
   ``InputMapper`` (camera ray, workspace clamp, jump guard) as a page's touches are;
 * ``joystick`` (C1): the scripted ``JoystickPilot`` feeding the ``JoystickIntegrator``.
 
+With ``driver="operator"`` a person drives touch and joystick trials through the console
+(pointer or stick input): the trial only scores, and it is the operator who ``finish``es it.
+
 Scoring starts once the driver reaches the path's start (the approach or the operator's
-lead-in is not scored) and ends when the driver is done, is aborted, or ``tasks.timeout_s``
-has passed. ``run_trial`` drives any ``RobotPort`` headless; the runtime can instead call
+lead-in is not scored; a person's trial starts the first time the swab presses on the
+target) and ends when the driver is done, is aborted, or ``tasks.timeout_s`` has passed. ``run_trial`` drives any ``RobotPort`` headless; the runtime can instead call
 ``Trial.tick`` from its own control loop.
 """
 
@@ -36,6 +39,7 @@ from .paths import Task
 
 Mode = Literal["touch", "joystick", "autonomous"]
 MODES: tuple[Mode, ...] = ("touch", "joystick", "autonomous")
+Driver = Literal["scripted", "operator"]
 CONDITION = {"joystick": "C1", "touch": "C2", "autonomous": "C3"}
 
 
@@ -83,10 +87,11 @@ class Trial:
     """One task in one condition, stepped by the control loop."""
 
     def __init__(self, task: Task, mode: Mode, cfg: Config, target_force_n: float, start_xy_m: np.ndarray,
-                 seed: int | None = None) -> None:
+                 seed: int | None = None, driver: Driver = "scripted") -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
         self.task, self.mode, self.cfg = task, mode, cfg
+        self.driver: Driver = "scripted" if mode == "autonomous" else driver
         self.seed = cfg.operators.seed if seed is None else seed
         self.metrics = TaskMetrics(task, cfg.tasks, target_force_n)
         self.target_force_n = target_force_n
@@ -100,6 +105,8 @@ class Trial:
         self._stick_xy = (0.0, 0.0)
         if mode == "autonomous":
             self._playback = Playback(world_path, task.speed_m_s, start, cfg.tasks.playback)
+        elif self.driver == "operator":
+            pass  # a person drives through the console; the trial only scores
         elif mode == "touch":
             self._pilot = TouchPilot(world_path, start, cfg.operators.touch, rng)
             self._operator_period_s = 1.0 / cfg.operators.touch.send_hz
@@ -118,18 +125,35 @@ class Trial:
     def done(self) -> bool:
         return bool(self.end_reason)
 
+    @property
+    def playback(self) -> Playback | None:
+        """The autonomous reference generator (None in the other conditions)."""
+        return self._playback
+
     def _driver_done(self) -> bool:
-        return self._playback.phase == "done" if self._playback is not None else self._pilot.done
+        if self._playback is not None:
+            return self._playback.phase == "done"
+        return self._pilot is not None and self._pilot.done
 
-    def _on_path(self) -> bool:
-        return self._playback.phase == "path" if self._playback is not None else self._pilot.on_path
+    def _on_path(self, sample: ToolSample) -> bool:
+        if self._playback is not None:
+            return self._playback.phase == "path"
+        if self._pilot is not None:
+            return self._pilot.on_path
+        tip = self.task.frame.from_world_xy(sample.tip_xy_m)
+        return self.metrics.swabbing_target(tip, sample.normal_force_n)
 
-    def abort(self) -> None:
+    def abort(self, reason: str = "aborted") -> None:
         """Stop now (operator's abort button, e-stop): scored as it stands, not finished."""
         if self._playback is not None:
             self._playback.abort()
         if not self.done:
-            self.end_reason = "aborted"
+            self.end_reason = reason
+
+    def finish(self) -> None:
+        """The operator says the task is done (a person's trial ends only so, or by timeout)."""
+        if not self.done:
+            self.end_reason = "finished"
 
     def pause(self) -> None:
         if self._playback is not None:
@@ -156,10 +180,12 @@ class Trial:
             self.end_reason = "timeout"
             return None
         target = self._drive(sample, dt_s)
-        self.started = self.started or self._on_path()
+        self.started = self.started or self._on_path(sample)
         return target
 
     def _drive(self, sample: ToolSample, dt_s: float) -> np.ndarray | None:
+        if self._playback is None and self._pilot is None:
+            return None
         if self._playback is not None:
             return self._playback.step(dt_s).copy() if dt_s > 0 else self._playback.reference_m.copy()
         tool = np.asarray(sample.tip_xy_m, dtype=float)[:2]
@@ -182,6 +208,7 @@ class Trial:
     def result(self) -> TrialResult:
         c = self.cfg
         params = {
+            "driver": self.driver,
             "seed": self.seed,
             "target_force_n": self.target_force_n,
             "task_speed_m_s": self.task.speed_m_s,
@@ -191,10 +218,15 @@ class Trial:
             "task_origin_surface_m": c.tasks.origin_surface_m,
             "task_yaw_deg": c.tasks.yaw_deg,
         }
+        scripted = self.driver == "scripted"
         if self.mode == "joystick":
-            params |= {"joystick": c.joystick.model_dump(), "operator": c.operators.joystick.model_dump()}
+            params |= {"joystick": c.joystick.model_dump()}
+            if scripted:
+                params |= {"operator": c.operators.joystick.model_dump()}
         elif self.mode == "touch":
-            params |= {"mapping": c.mapping.mode, "operator": c.operators.touch.model_dump()}
+            params |= {"mapping": c.mapping.mode}
+            if scripted:
+                params |= {"operator": c.operators.touch.model_dump()}
         else:
             params |= {"playback": c.tasks.playback.model_dump()}
         return TrialResult(self.task.name, self.mode, CONDITION[self.mode], self.end_reason == "finished",

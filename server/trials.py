@@ -1,0 +1,334 @@
+"""The runtime's trial slot and joystick input: what the 1 kHz loop asks besides the pointer.
+
+``TrialManager`` holds at most one ``Trial`` (one task in one condition). The web layer
+starts, pauses, resumes, finishes and aborts it; the control loop ``tick``s it once per
+control period with the tool tip and the normal force, and takes its reference when it is
+autonomous (C3). A few times a second (``tasks.live_hz``) the tick also publishes a small
+summary for the state snapshot and a coarse image of the swept area for the page; the web
+layer ``poll``s those, saves each finished trial's record as JSON in ``tasks.results_dir``
+and broadcasts it.
+
+Safety: an autonomous trial moves the tool only while the operator is attended (their page
+open and beating); otherwise it is held, its reference frozen, until the operator is back.
+It also waits (held) whenever the force controller is not regulating contact, so it never
+drags the swab across the surface before contact is made or after it was lost. The
+emergency stop aborts any trial.
+
+``StickInput`` keeps the latest stick deflection from the operator's page and integrates it
+into a reference each tick (C1); a stick not refreshed for ``joystick.stale_s`` reads as
+centred, so a vanished page never leaves the tool moving.
+"""
+
+from __future__ import annotations
+
+import base64
+import itertools
+import logging
+import math
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .config import Config
+from .mapping import CameraModel
+from .tasks.joystick import JoystickIntegrator, view_axes_xy
+from .tasks.paths import Task, load_tasks
+from .tasks.trial import CONDITION, MODES, Driver, Mode, ToolSample, Trial, TrialResult, save_result
+
+log = logging.getLogger("touchteleop.trials")
+
+ENDED = ("finished", "aborted", "estop", "timeout")
+
+
+class TrialError(Exception):
+    """A trial command that cannot be carried out now; ``code`` is machine-readable."""
+
+    def __init__(self, code: str, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+class StickInput:
+    """The operator's stick: latest deflection (written by the web layer), integrated per tick."""
+
+    def __init__(self, cfg: Config, camera: CameraModel, start_xy_m: np.ndarray) -> None:
+        self.stale_s = cfg.joystick.stale_s
+        self.integrator = JoystickIntegrator(cfg.joystick, cfg.workspace, view_axes_xy(camera), start_xy_m)
+        self._latest = (0.0, 0.0, -math.inf)  # x, y, wall time received: one tuple, swapped whole
+
+    def set(self, x: float, y: float, now_s: float) -> None:
+        self._latest = (x, y, now_s)
+
+    def deflection(self, now_s: float) -> tuple[float, float]:
+        x, y, t = self._latest
+        return (x, y) if now_s - t <= self.stale_s else (0.0, 0.0)
+
+    def step(self, tool_xy_m: np.ndarray, now_s: float, dt_s: float, attended: bool) -> np.ndarray | None:
+        """The reference while the stick is out of its deadzone (and the operator attends), else None."""
+        x, y = self.deflection(now_s) if attended else (0.0, 0.0)
+        if x == 0.0 and y == 0.0 and not self.integrator.active:
+            return None  # centred and at rest: the common case costs nothing
+        ref = self.integrator.step(x, y, tool_xy_m, dt_s)
+        return ref if self.integrator.active else None
+
+
+class CoverageImage:
+    """The swept-area mask, pooled to ``tasks.mask_cell_m`` cells and bit-packed for the page."""
+
+    def __init__(self, task: Task, grid, mask_cell_m: float) -> None:
+        self.factor = max(1, round(mask_cell_m / grid.cell_m))
+        self.cell_m = grid.cell_m * self.factor
+        self.n = tuple(math.ceil(k / self.factor) for k in grid.n)
+        self._padded = np.zeros((self.n[0] * self.factor, self.n[1] * self.factor), dtype=bool)
+        lo_world = task.frame.to_world_xy(grid.lo_m)
+        self.header = {"nx": self.n[0], "ny": self.n[1], "cell_m": self.cell_m,
+                       "origin_m": [round(float(v), 5) for v in lo_world], "z_m": task.frame.height_m}
+
+    def encode(self, swabbed: np.ndarray) -> dict:
+        """Rows along world y (j), columns along x (i), first cell at ``origin_m``; MSB first."""
+        self._padded[: swabbed.shape[0], : swabbed.shape[1]] = swabbed
+        f = self.factor
+        pooled = self._padded.reshape(self.n[0], f, self.n[1], f).any(axis=(1, 3))
+        bits = np.packbits(pooled.T, axis=None)
+        return self.header | {"bits": base64.b64encode(bits.tobytes()).decode()}
+
+
+class TrialManager:
+    """At most one trial at a time; thread-safe between the web layer and the control loop."""
+
+    def __init__(self, cfg: Config, target_force_n: float) -> None:
+        self.cfg = cfg
+        self.target_force_n = target_force_n
+        self.tasks: dict[str, Task] = load_tasks(cfg)
+        self.results_dir = Path(cfg.tasks.results_dir)
+        self._publish_every_s = 1.0 / cfg.tasks.live_hz
+        self._lock = threading.Lock()
+        self._ids = itertools.count(1)
+        self._trial: Trial | None = None
+        self._id = 0
+        self._status = "idle"
+        self._operator_paused = False
+        self._held = False
+        self._began = False  # the controller reached contact since the start
+        self._tool_xy = np.zeros(2)
+        self._next_publish_s = 0.0
+        self._t_s = 0.0  # sim time of the last tick
+        self._image: CoverageImage | None = None
+        self._summary: dict | None = None  # small: goes into every state snapshot
+        self._live: dict | None = None  # with the swept-area image: the ``trial`` message
+        self._version = 0
+        self._pending: TrialResult | None = None
+        self.last_result: dict | None = None
+        self.last_file: str | None = None
+
+    # ----- catalogue --------------------------------------------------------------------
+    def catalogue(self) -> list[dict]:
+        """Names, kinds and playback speeds (for the public config)."""
+        return [{"name": t.name, "kind": t.kind, "speed_m_s": t.speed_m_s} for t in self.tasks.values()]
+
+    def overlays(self) -> list[dict]:
+        """Every task's overlay (path or area, and plan) as world points on the surface."""
+        return [t.overlay() for t in self.tasks.values()]
+
+    # ----- commands (web layer) ---------------------------------------------------------
+    @property
+    def active(self) -> bool:
+        return self._trial is not None and self._status not in ENDED
+
+    def drives_reference(self) -> bool:
+        """An autonomous trial is moving the tool: operator input would fight it."""
+        trial = self._trial
+        return self.active and trial is not None and trial.mode == "autonomous"
+
+    def start(self, task: str, mode: str, tool_xy_m: np.ndarray, driver: Driver = "operator",
+              seed: int | None = None) -> dict:
+        if task not in self.tasks:
+            raise TrialError("unknown_task", f"no task named {task!r}; known: {', '.join(self.tasks)}")
+        if mode not in MODES:
+            raise TrialError("unknown_mode", f"mode must be one of {', '.join(MODES)}")
+        with self._lock:
+            if self.active:
+                raise TrialError("trial_running", "a trial is running: finish or abort it first")
+            trial = Trial(self.tasks[task], mode, self.cfg, self.target_force_n, tool_xy_m, seed, driver)
+            self._trial, self._id = trial, next(self._ids)
+            self._status = "waiting"
+            self._operator_paused = self._held = self._began = False
+            self._pending = None
+            self._image = CoverageImage(trial.task, trial.metrics.grid, self.cfg.tasks.mask_cell_m)
+            self._publish(self._t_s)
+        log.info("trial %d: %s, %s (%s)", self._id, task, mode, CONDITION[mode])
+        return self.describe()
+
+    def pause(self) -> dict:
+        with self._lock:
+            trial = self._require_autonomous()
+            self._operator_paused = True
+            trial.playback.pause()
+            self._publish_now()
+        return self.describe()
+
+    def resume(self) -> dict:
+        with self._lock:
+            trial = self._require_autonomous()
+            self._operator_paused = False
+            if not self._held:
+                trial.playback.resume()
+            self._publish_now()
+        return self.describe()
+
+    def finish(self) -> dict:
+        """The operator ends a touch or joystick trial (an autonomous one finishes by itself)."""
+        with self._lock:
+            trial = self._require_active()
+            if trial.mode == "autonomous":
+                raise TrialError("trial_autonomous", "an autonomous trial finishes by itself: abort it instead")
+            trial.finish()
+            self._end(trial)
+        return self.describe()
+
+    def abort(self, reason: str = "aborted") -> dict:
+        with self._lock:
+            trial = self._require_active()
+            trial.abort(reason)
+            self._end(trial)
+        return self.describe()
+
+    def _require_active(self) -> Trial:
+        if not self.active or self._trial is None:
+            raise TrialError("no_trial", "no trial is running")
+        return self._trial
+
+    def _require_autonomous(self) -> Trial:
+        trial = self._require_active()
+        if trial.playback is None:
+            raise TrialError("not_autonomous", "only an autonomous trial can be paused and resumed")
+        return trial
+
+    # ----- the control loop --------------------------------------------------------------
+    def tick(self, t_s: float, tip_xy_m: np.ndarray, normal_force_n: float, attended: bool, estop: bool,
+             regulating: bool) -> np.ndarray | None:
+        """One control period: score, and the autonomous reference (None: leave the target)."""
+        if not self.active:
+            return None
+        with self._lock:
+            trial = self._trial
+            if trial is None or self._status in ENDED:
+                return None
+            if estop:
+                trial.abort("estop")
+                self._end(trial)
+                return None
+            self._t_s = t_s
+            self._began = self._began or regulating
+            if not self._began:
+                return None  # nothing is scored, nothing moves, until the swab is in contact
+            if trial.playback is not None:
+                self._hold(trial, not (attended and regulating))
+            target = trial.tick(ToolSample(t_s, tip_xy_m, normal_force_n))
+            if trial.done:
+                self._end(trial)
+                return None
+            self._status = self._running_status(trial)
+            if t_s >= self._next_publish_s:
+                self._publish(t_s)
+            return target if trial.playback is not None and not self._held else None
+
+    def _hold(self, trial: Trial, hold: bool) -> None:
+        if hold == self._held:
+            return
+        self._held = hold
+        if hold:
+            trial.playback.pause()
+        elif not self._operator_paused:
+            trial.playback.resume()
+
+    def _running_status(self, trial: Trial) -> str:
+        if trial.playback is not None and (self._held or self._operator_paused):
+            return "held" if self._held else "paused"
+        return "running" if trial.started else "waiting"
+
+    def _end(self, trial: Trial) -> None:
+        self._status = trial.end_reason
+        self._pending = trial.result()
+        self._publish_now()
+        log.info("trial %d ended: %s", self._id, trial.end_reason)
+
+    def _publish_now(self) -> None:
+        self._publish(self._t_s)
+
+    def _publish(self, t_s: float) -> None:
+        """Score and image for the page (called a few times a second, under the lock)."""
+        trial = self._trial
+        self._next_publish_s = t_s + self._publish_every_s
+        score = trial.metrics.score()
+        self._summary = {
+            "id": self._id, "task": trial.task.name, "mode": trial.mode, "condition": CONDITION[trial.mode],
+            "status": self._status, "started": trial.started,
+            "time_s": round(score.completion_s, 2), "coverage_pct": round(score.coverage_pct, 1),
+            "excess_pct": round(score.excess_pct, 1),
+            "path_rms_mm": None if score.path_rms_mm is None else round(score.path_rms_mm, 2),
+            "contact_losses": score.contact_losses,
+        }
+        self._live = self._summary | {"score": score.to_dict(), "mask": self._image.encode(trial.metrics.swabbed)}
+        self._version += 1
+
+    # ----- reading (web layer, snapshot) --------------------------------------------------
+    def summary(self) -> dict | None:
+        """The small live summary for the state snapshot (None before the first trial)."""
+        return self._summary
+
+    def describe(self) -> dict:
+        """``GET /api/trial``: the trial now (with its score and swept area) and the last result."""
+        return {"trial": self._live, "result": self.last_result, "file": self.last_file}
+
+    def poll(self, seen_version: int) -> tuple[int, dict | None, dict | None]:
+        """For the web layer: (version, live trial if newer than seen, result if one just ended).
+
+        A result is saved to ``tasks.results_dir`` here, outside the control loop.
+        """
+        with self._lock:
+            version, live, pending = self._version, self._live, self._pending
+            self._pending = None
+        result = None
+        if pending is not None:
+            result = self.save(pending)
+        return version, (live if version != seen_version else None), result
+
+    def save(self, result: TrialResult) -> dict:
+        """Write a result record and remember it as the last one; returns the record."""
+        record = result.to_dict()
+        try:
+            path = save_result(result, self.results_dir)
+            self.last_file = str(path)
+        except OSError as exc:
+            log.error("could not save the trial result in %s: %s", self.results_dir, exc)
+            self.last_file = None
+        self.last_result = record
+        return record
+
+
+def wait_for_contact(runtime, timeout_s: float) -> None:
+    """Headless: tick the runtime, attended, until the force controller regulates contact."""
+    t_end = runtime.sim_time_s + timeout_s
+    while not runtime.regulating:
+        if runtime.sim_time_s > t_end:
+            raise RuntimeError(f"no contact within {timeout_s:g} s of simulated time")
+        runtime.supervisor.operator_seen(time.monotonic())
+        runtime.step(1)
+
+
+def run_headless(cfg: Config, task: str, mode: Mode, seed: int | None = None) -> dict:
+    """One trial on the real controller and simulator, no threads and no renderer, as fast as
+    it computes; the scripted operator drives touch and joystick. Returns the saved record."""
+    from .runtime import Runtime
+
+    runtime = Runtime(cfg)
+    wait_for_contact(runtime, cfg.tasks.contact_wait_s)
+    runtime.trials.start(task, mode, runtime.tip_xy_m, driver="scripted", seed=seed)
+    while runtime.trials.active:
+        runtime.supervisor.operator_seen(time.monotonic())  # the headless caller attends
+        runtime.step(1)
+    _, _, result = runtime.trials.poll(-1)
+    return result | {"file": runtime.trials.last_file}
