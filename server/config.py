@@ -50,7 +50,10 @@ class SurfaceConfig(_Section):
     damping_ratio: float = Field(1.0, ge=0.0, description="of the surface body alone on its spring")
     contact_timeconst_s: float = Field(0.002, gt=0.0, description="solref time constant (>= 2 timesteps)")
     contact_impedance: float = Field(0.95, gt=0.0, lt=1.0, description="solimp d0 = dmax (near 1 = stiff)")
-    friction: float = Field(0.3, ge=0.0, description="Coulomb friction coefficient")
+    friction: float = Field(0.3, ge=0.0, description="Coulomb friction coefficient (applied by sim.friction)")
+    friction_slip_speed_m_s: float = Field(
+        0.001, gt=0.0, description="slip speed over which the friction force reaches its level (tanh)"
+    )
     rgba: tuple[float, float, float, float] = (0.62, 0.66, 0.70, 1.0)
 
 

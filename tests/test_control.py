@@ -121,8 +121,6 @@ def test_lost_contact_never_lunges_down() -> None:
     assert down_speed.max() <= cfg.controller.force.zd_speed_max_m_s
 
 
-@pytest.mark.xfail(strict=True, reason="known open problem: the alignment at first contact makes the stiff "
-                   "frictional contact chatter (measured peak 10.4 N on the default flat surface)")
 def test_first_touch_overshoot_within_20_percent() -> None:
     cfg = load_config()
     ep = run_until_regulate(cfg, timeout_s=7.0)

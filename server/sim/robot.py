@@ -7,7 +7,8 @@ With ``sim.plant_mismatch`` every arm joint also has Coulomb friction loss, appl
 tau_f = -F_c tanh(dq / dq_s). (MuJoCo's own ``frictionloss`` constraint, pressing on a
 near-rigid contact, leaves the split of the push between joint friction and contact
 statically undetermined, and the solver flipped it from step to step: measured one-step
-0 N / 2 N spikes of the contact force at a steady 1 N press.)
+0 N / 2 N spikes of the contact force at a steady 1 N press.) The tip's friction on the
+surface is applied here too, for the same kind of reason (``friction``).
 
 The wrench it reports is a sensor's, not the simulator's: a constant bias, seeded white
 noise and a transport delay of whole timesteps (``sensor`` config) sit between MuJoCo's
@@ -25,6 +26,7 @@ import mujoco
 import numpy as np
 
 from ..config import Config
+from .friction import TipFriction
 from .scene import Scene, build_scene
 
 
@@ -64,6 +66,8 @@ class SimRobot:
         mismatch = cfg.sim.plant_mismatch
         self._friction_nm = np.asarray(cfg.sim.joint_frictionloss_nm if mismatch else [0.0] * 7, dtype=float)
         self._friction_speed = cfg.sim.friction_smoothing_rad_s
+        self.tip_friction = TipFriction(self.model, self.scene.tip_geom, self.scene.surface_geom,
+                                        cfg.surface.friction, cfg.surface.friction_slip_speed_m_s)
         sensor = cfg.sensor
         self._rng = np.random.default_rng(sensor.seed)
         self._noise_std = np.array([sensor.noise_force_n] * 3 + [sensor.noise_torque_nm] * 3)
@@ -88,6 +92,7 @@ class SimRobot:
     def advance(self) -> None:
         dq = self.data.qvel[self.scene.arm_dof_adr]
         self.data.qfrc_applied[self.scene.arm_dof_adr] = -self._friction_nm * np.tanh(dq / self._friction_speed)
+        self.tip_friction.apply(self.data)
         mujoco.mj_step(self.model, self.data)
         self._push_wrench()
 
@@ -115,8 +120,9 @@ class SimRobot:
     def true_contact(self) -> tuple[float, np.ndarray, np.ndarray]:
         """(normal force N, total force on the surface (3,) N, contact point (3,) m), world frame.
 
-        The total force includes friction; the point is the force-weighted mean of the
-        contact points (the tip position when there is no contact).
+        The total force includes the friction (``TipFriction``, applied beside MuJoCo's
+        frictionless contact); the point is the force-weighted mean of the contact points
+        (the tip position when there is no contact).
         """
         d, s = self.data, self.scene
         normal, total, point = 0.0, np.zeros(3), np.zeros(3)
@@ -131,6 +137,7 @@ class SimRobot:
                 normal += f6[0]
                 total += toward_surface * force
                 point += f6[0] * c.pos
+        total = total - self.tip_friction.force_w  # the tip drags the surface along its slip
         if normal <= 0.0:
             return 0.0, total, self.true_tip_pos()
         return normal, total, point / normal

@@ -143,8 +143,7 @@ def _add_tool(spec: mujoco.MjSpec, cfg: Config) -> None:
         group=3,
         contype=1,
         conaffinity=1,
-        condim=3,
-        friction=[cfg.surface.friction, 0.005, 0.0001],
+        condim=1,  # frictionless in MuJoCo: its soft cone kicks a sliding tip off (see friction.py)
         density=0,
     )
     tool.add_site(name=TOOL_TIP_SITE, pos=[0, 0, tool_tip_offset_m(cfg)], size=[0.003, 0, 0])

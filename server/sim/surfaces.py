@@ -109,8 +109,8 @@ def add_surface(spec: mujoco.MjSpec, s: SurfaceConfig, material: str) -> Surface
     joint.stiffness = [k, 0.0, 0.0]
     joint.damping = [2.0 * s.damping_ratio * math.sqrt(k * s.mass_kg), 0.0, 0.0]
     common = dict(
-        name=SURFACE_GEOM, material=material, contype=1, conaffinity=1, condim=3, priority=1,
-        friction=[s.friction, 0.005, 0.0001], solref=[s.contact_timeconst_s, 1.0],
+        name=SURFACE_GEOM, material=material, contype=1, conaffinity=1, condim=1, priority=1,
+        solref=[s.contact_timeconst_s, 1.0],
         solimp=[s.contact_impedance, s.contact_impedance, 0.001, 0.5, 2.0], density=0,
     )
     half_t = s.thickness_m / 2
