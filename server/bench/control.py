@@ -184,6 +184,7 @@ def format_markdown(headers: list[str], body: list[list[str]]) -> str:
 
 def summary(rows: list[dict], wall_s: float, jobs: int, quick: bool, load: tuple[float, float]) -> dict:
     out: dict = {
+        "commit": _commit(),
         "cases": len(rows), "quick": quick, "jobs": jobs, "wall_s": wall_s, "cpus": os.cpu_count(),
         "machine": platform.machine(), "load_avg_1min_start": load[0], "load_avg_1min_end": load[1],
     }
@@ -209,8 +210,25 @@ def summary(rows: list[dict], wall_s: float, jobs: int, quick: bool, load: tuple
     return out
 
 
+def _commit() -> str | None:
+    """The source tree's commit (``+dirty`` with uncommitted changes), when it is a git checkout."""
+    import subprocess
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True,
+                              text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
+                               cwd=os.path.dirname(here), capture_output=True, text=True, timeout=5).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return (head + ("+dirty" if dirty.strip() else "")) if head else None
+
+
 def format_summary(s: dict) -> str:
-    lines = [f"summary: {s['cases']} episodes in {s['wall_s']:.0f} s wall on {s['cpus']} CPUs ({s['jobs']} jobs), "
+    lines = [f"source {s['commit'] or 'unknown'}",
+             f"summary: {s['cases']} episodes in {s['wall_s']:.0f} s wall on {s['cpus']} CPUs "
+             f"({s['jobs']} jobs), "
              f"load avg {s['load_avg_1min_start']:.1f} -> {s['load_avg_1min_end']:.1f}"]
     names = {"adaptive": "adaptive controller", "fixed": "fixed gains (no adaptation)",
              "impedance": "plain impedance, fixed depth"}
@@ -236,7 +254,8 @@ def run(args: argparse.Namespace) -> int:
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     rows: list[dict] = []
-    print(f"touchteleop bench control: {len(todo)} episodes, {args.jobs} jobs ...", file=sys.stderr, flush=True)
+    print(f"touchteleop bench control: {len(todo)} episodes, {args.jobs} jobs ...", file=sys.stderr,
+          flush=True)
     with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn"),
                              initializer=_worker_init) as pool:
         futures = {pool.submit(run_case, c, args.config, list(args.set or [])): c for c in todo}
@@ -244,10 +263,12 @@ def run(args: argparse.Namespace) -> int:
             r = fut.result()
             rows.append(r)
             c = r["case"]
-            print(f"  [{n}/{len(todo)}] {c['driver']:9s} {surface_label(c):14s} k {c['stiffness_n_per_m']:>6g} "
+            print(f"  [{n}/{len(todo)}] {c['driver']:9s} {surface_label(c):14s} "
+                  f"k {c['stiffness_n_per_m']:>6g} "
                   f"v {c['speed_m_s']:g} delay {c['delay_ms']:g}: {_verdict(r)}", file=sys.stderr, flush=True)
     index = {json.dumps(c, sort_keys=True): i for i, c in enumerate(todo)}
-    rows.sort(key=lambda r: (r["case"]["surface"] != "flat", r["case"]["surface"], r["case"]["stiffness_n_per_m"],
+    surface_order = [name for name, _ in SURFACES]
+    rows.sort(key=lambda r: (surface_order.index(r["case"]["surface"]), r["case"]["stiffness_n_per_m"],
                              r["case"]["speed_m_s"], r["case"]["delay_ms"],
                              index.get(json.dumps(r["case"], sort_keys=True), 0)))
     wall = time.perf_counter() - t0
@@ -259,7 +280,8 @@ def run(args: argparse.Namespace) -> int:
           "0 losses; |k err| <= 10 % up to 10 kN/m, <= 30 % above; align <= 3 deg planar, <= 5 deg curved)")
     tables = [adaptive_table(rows), comparison_table(rows)]
     print(format_text(*tables[0]))
-    print("\nbaselines beside it: a = adaptive, f = fixed gains (no adaptation), i = plain impedance at a fixed depth")
+    print("\nbaselines beside it: a = adaptive, f = fixed gains (no adaptation), "
+          "i = plain impedance at a fixed depth")
     print(format_text(*tables[1]))
     print()
     print(format_summary(s))

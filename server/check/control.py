@@ -56,12 +56,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--axis", type=float, metavar="DEG",
                    help="horizontal axis of the tilt or the cylinder, from world x toward y (default 0)")
     p.add_argument("--radius", type=float, metavar="M", help="cylinder or sphere radius (default 0.2)")
-    p.add_argument("--stiffness", type=float, metavar="N_PER_M", help="surface normal stiffness (default 2000)")
+    p.add_argument("--stiffness", type=float, metavar="N_PER_M", 
+                   help="surface normal stiffness (default 2000)")
     p.add_argument("--friction", type=float, metavar="MU", help="Coulomb friction (default 0.3)")
     p.add_argument("--speed", type=float, default=0.02, metavar="M_PER_S", help="sweep speed (default 0.02)")
     p.add_argument("--delay-ms", type=float, metavar="MS", help="F/T sensing delay (default 0)")
-    p.add_argument("--noise", type=float, metavar="N", help="F/T force noise std; torque noise scales with it")
-    p.add_argument("--hold", type=float, default=2.0, metavar="S", help="still hold before the sweep (default 2)")
+    p.add_argument("--noise", type=float, metavar="N",
+                   help="F/T force noise std; torque noise scales with it")
+    p.add_argument("--hold", type=float, default=2.0, metavar="S",
+                   help="still hold before the sweep (default 2)")
     p.add_argument("--stroke", type=float, default=0.10, metavar="M",
                    help="sweep stroke length across the centre (default 0.10)")
     p.add_argument("--controller", choices=DRIVERS, default="adaptive",
@@ -102,7 +105,8 @@ def format_table(r: dict) -> str:
     lines = [
         f"touchteleop check control: {r['driver']} controller, {r['surface']}{geom}, "
         f"k {r['k_true']:g} N/m, mu {r['friction']:g}, sweep {s['stroke_m']:g} m at {s['speed_m_s']:g} m/s, "
-        f"hold {s['hold_s']:g} s, F/T delay {r['delay_ms']:g} ms, noise {r['noise_n']:g} N, F* {r['target_n']:g} N",
+        f"hold {s['hold_s']:g} s, F/T delay {r['delay_ms']:g} ms, noise {r['noise_n']:g} N, "
+        f"F* {r['target_n']:g} N",
         "force is the simulator's contact force; alignment against the analytic surface normal",
     ]
     if r["error"]:

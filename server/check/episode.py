@@ -263,7 +263,8 @@ def new_episode(cfg: Config, driver: str = "adaptive", record: bool = False) -> 
     return Episode(cfg, robot, ctrl, arm.tip_pose(q0).translation[:2].copy(), record=record)
 
 
-def run_until_regulate(cfg: Config, timeout_s: float, driver: str = "adaptive", record: bool = False) -> Episode:
+def run_until_regulate(cfg: Config, timeout_s: float, driver: str = "adaptive",
+                       record: bool = False) -> Episode:
     """A new episode stepped until the driver regulates the target force."""
     ep = new_episode(cfg, driver, record)
     while ep.phase != "regulate":
