@@ -1,0 +1,195 @@
+"""Access token, one operator at a time, reload reclaim, e-stop, deadman timing."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import time
+import urllib.error
+import urllib.request
+
+import pytest
+import websockets
+from conftest import get_json, launch_server
+
+from touchteleop.client import connect
+
+
+def run(coro):
+    return asyncio.run(coro)
+
+
+def http_status(url: str, headers: dict | None = None) -> int:
+    try:
+        with urllib.request.urlopen(urllib.request.Request(url, headers=headers or {}), timeout=5) as r:
+            return r.status
+    except urllib.error.HTTPError as e:
+        return e.code
+
+
+def test_no_token_is_refused_everywhere_but_healthz(server):
+    assert http_status(server.url + "/api/state") == 401
+    assert http_status(server.url + "/api/config") == 401
+    assert http_status(server.url + "/metrics") == 401
+    assert http_status(server.url + "/") == 401
+    assert http_status(server.url + "/api/state", {"Authorization": "Bearer wrong"}) == 401
+    assert http_status(server.url + "/healthz") == 200
+    assert http_status(server.url + "/api/state", {"Authorization": f"Bearer {server.token}"}) == 200
+
+    async def ws_without_token():
+        async with websockets.connect(server.ws_base) as ws:
+            msg = json.loads(await ws.recv())
+            assert msg["type"] == "error" and msg["code"] == "unauthorized"
+            with pytest.raises(websockets.ConnectionClosed) as closed:
+                await ws.recv()
+            assert closed.value.rcvd.code == 4401
+
+    run(ws_without_token())
+
+
+def test_page_token_moves_into_a_cookie(server):
+    class NoRedirect(urllib.request.HTTPRedirectHandler):
+        def redirect_request(self, *args, **kwargs):
+            return None
+
+    opener = urllib.request.build_opener(NoRedirect)
+    with pytest.raises(urllib.error.HTTPError) as resp:
+        opener.open(server.page_url, timeout=5)
+    assert resp.value.code == 303 and resp.value.headers["Location"] == "/"
+    cookie = resp.value.headers["Set-Cookie"]
+    assert server.token in cookie and "HttpOnly" in cookie
+    page = urllib.request.Request(server.url + "/", headers={"Cookie": cookie.split(";")[0]})
+    with urllib.request.urlopen(page, timeout=5) as r:
+        assert b'data-testid="view"' in r.read()
+
+
+def test_bad_origin_is_refused(server):
+    async def go():
+        async with websockets.connect(server.ws_url, origin="http://evil.example") as ws:
+            msg = json.loads(await ws.recv())
+            assert msg["code"] == "bad_origin"
+
+    run(go())
+
+
+def test_metrics_are_prometheus_text(server):
+    req = urllib.request.Request(server.url + "/metrics", headers={"Authorization": f"Bearer {server.token}"})
+    text = urllib.request.urlopen(req, timeout=5).read().decode()
+    for name in ("touchteleop_frames_sent_total", "touchteleop_real_time_factor", "touchteleop_clients",
+                 "touchteleop_refusals_total", "touchteleop_input_to_frame_seconds_bucket", "touchteleop_mode"):
+        assert name in text
+
+
+def test_spectator_cannot_move_and_second_operator_waits_for_handover(server):
+    async def go():
+        async with connect(server.ws_base, server.token) as a, connect(server.ws_base, server.token) as b:
+            await a.take_control()
+            await b.wait_for(lambda: b.session.get("operator") is not None, 5)
+            assert b.role == "spectator"
+            before = server.state()["target"]
+            await b.pointer("down", 0.5, 0.5)
+            await b.wait_for(lambda: any(e["code"] == "not_operator" for e in b.errors), 5)
+            await b.send(type="control", action="take")
+            await b.wait_for(lambda: any(e["code"] == "control_held" for e in b.errors), 5)
+            assert server.state()["target"] == before
+            await a.send(type="control", action="handover", to=b.hello["client_id"])
+            await b.wait_for(lambda: b.role == "operator", 5)
+            assert a.role == "spectator"
+
+    run(go())
+
+
+def test_reload_reclaims_control(server):
+    key = "browser-key-reload-1234"
+
+    async def go():
+        async with connect(server.ws_base, server.token, client_key=key) as a:
+            await a.take_control()
+        async with connect(server.ws_base, server.token, client_key=key) as again:
+            await again.wait_for(lambda: again.role == "operator", 5)
+        async with connect(server.ws_base, server.token, client_key="another-browser-5678") as other:
+            await other.wait_for(lambda: bool(other.session), 5)
+            assert other.role == "spectator"
+
+    run(go())
+
+
+def test_tokenless_spectators_only_watch_when_allowed():
+    with launch_server("server.spectators_without_token=true") as srv:
+        async def go():
+            async with connect(srv.ws_base, None) as viewer:
+                await viewer.next_frame(10)
+                await viewer.wait_for(lambda: bool(viewer.session), 5)
+                assert viewer.role == "viewer"
+                await viewer.send(type="control", action="take")
+                await viewer.wait_for(lambda: any(e["code"] == "read_only" for e in viewer.errors), 5)
+
+        run(go())
+
+
+def test_estop_from_a_spectator_needs_the_operators_rearm(server):
+    async def go():
+        async with connect(server.ws_base, server.token) as op, connect(server.ws_base, server.token) as spec:
+            await op.take_control()
+            await spec.wait_for(lambda: spec.session.get("operator") is not None, 5)
+            await spec.send(type="estop")
+            await op.wait_for(lambda: op.session.get("estop") is True, 5)
+            await asyncio.sleep(0.1)
+            assert server.state()["safety"] == "estop"
+            await op.pointer("down", 0.5, 0.5)
+            await op.wait_for(lambda: any(e["code"] == "estop_active" for e in op.errors), 5)
+            await spec.send(type="rearm")
+            await spec.wait_for(lambda: any(e["code"] == "not_operator" for e in spec.errors), 5)
+            assert server.state()["safety"] == "estop"
+            await op.send(type="rearm")
+            await op.wait_for(lambda: op.session.get("estop") is False, 5)
+            await asyncio.sleep(0.1)
+            assert server.state()["safety"] == "attended"
+
+    run(go())
+
+
+def test_estop_api(server):
+    assert server.post("/api/estop")["safety"] == "estop"
+    time.sleep(0.05)
+    assert server.state()["safety"] == "estop"
+    server.post("/api/rearm")
+    time.sleep(0.05)
+    assert server.state()["safety"] != "estop"
+
+
+def test_deadman_holds_then_releases_on_silence(server):
+    """Heartbeats stop (socket killed): the reference holds at once, released after the timer."""
+    cfg_release_s = 2.0  # SafetyConfig.unattended_release_s default
+
+    async def go():
+        async with connect(server.ws_base, server.token) as op:
+            await op.take_control()
+            await asyncio.sleep(0.3)
+            assert server.state()["safety"] == "attended"
+            # a finger held still keeps the reference
+            ee = server.state()["ee"]
+            u, v = 0.5, 0.5
+            from browser import ImageCamera
+
+            u, v = ImageCamera(op.config["camera"]).project(ee)
+            await op.pointer("down", u, v)
+            await asyncio.sleep(0.2)
+            held = server.state()["target"]
+            await asyncio.sleep(1.0)
+            st = server.state()
+            assert st["target"] == held and st["safety"] == "attended"
+        t_closed = time.monotonic()
+        await asyncio.sleep(0.1)
+        assert server.state()["safety"] == "hold"
+        while server.state()["safety"] != "released":
+            assert time.monotonic() - t_closed < cfg_release_s + 1.0
+            await asyncio.sleep(0.05)
+        assert time.monotonic() - t_closed >= cfg_release_s - 0.2
+
+    run(go())
+
+
+def test_health_is_open_and_reports_clients(server):
+    health = get_json(server.url + "/healthz")
+    assert health["ok"] and health["frames"] > 0
