@@ -28,10 +28,10 @@ the simulator's own account (``SimRobot.true_*``), never the controller's readin
 * ``settle_s``: from the start of regulation until the true force enters the +-5 % band of
   F* for good, within the hold (null if it is outside the band at the end of the hold);
 * ``rms_force_err_n``, ``max_force_err_n``: true force minus F* over lead-in and stroke;
-* ``contact_losses``: once contact is made (true force above the controller's threshold
-  ``contact.threshold_n``), the number of times the true force stays below its release
-  force ``contact.release_n`` for at least ``LOSS_MIN_S`` (contact must be made again before
-  the next one counts);
+* ``contact_losses``: the controller's own contact hysteresis applied to the true force:
+  once contact is made (above ``contact.threshold_n`` for ``contact.dwell_on_s``), the
+  number of times the true force stays below the release force ``contact.release_n`` for
+  at least ``LOSS_MIN_S`` (contact must be made again before the next one counts);
   ``separated_ms`` is the total time with no contact at all after the first touch;
 * ``align_err_deg_static``: angle between the tool axis and the analytic inward normal at the
   true contact point (the surface's displacement on its spring taken out), mean over the
@@ -379,17 +379,24 @@ def run_scenario(cfg: Config, sc: Scenario) -> dict:
     return result
 
 
-def count_losses(force_n: np.ndarray, make_n: float, release_n: float, min_steps: int) -> int:
-    """Contact losses in a force record: once the force has passed ``make_n`` (contact made),
-    a run of at least ``min_steps`` samples below ``release_n``; contact must be made again
-    before the next one counts."""
+def count_losses(force_n: np.ndarray, make_n: float, make_steps: int, release_n: float,
+                 loss_steps: int) -> int:
+    """Contact losses in a force record, with the controller's hysteresis applied to the truth.
+
+    Contact is made once the force stays above ``make_n`` for ``make_steps`` samples (so a
+    one-step impact impulse does not make it); a loss is then a run of at least
+    ``loss_steps`` samples below ``release_n``; contact must be made again before the next
+    loss counts.
+    """
     losses, run, made = 0, 0, False
     for f in force_n:
         if not made:
-            made = f > make_n
+            run = run + 1 if f > make_n else 0
+            if run >= make_steps:
+                made, run = True, 0
             continue
         run = run + 1 if f < release_n else 0
-        if run >= min_steps:
+        if run >= loss_steps:
             losses += 1
             made, run = False, 0
     return losses
@@ -455,8 +462,9 @@ def score(ep: Episode, cfg: Config, i_regulate: int | None, i_hold_end: int | No
     if i_touch is not None:
         after = force[i_touch:]
         separated_ms = float(np.count_nonzero(after <= 0.0) * dt * 1e3)
-        losses = count_losses(after, cfg.controller.contact.threshold_n, cfg.controller.contact.release_n,
-                              int(round(LOSS_MIN_S / dt)))
+        contact = cfg.controller.contact
+        losses = count_losses(after, contact.threshold_n, max(int(round(contact.dwell_on_s / dt)), 1),
+                              contact.release_n, int(round(LOSS_MIN_S / dt)))
     machine = getattr(ep.controller, "machine", None)
     tau_max = np.asarray(cfg.controller.tau_max_nm)
     return {
