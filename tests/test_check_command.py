@@ -53,7 +53,8 @@ def test_sweep_runs_across_the_cylinder_axis_and_baselines_run() -> None:
     from touchteleop.check.episode import Scenario, run_scenario, sweep_direction
     from touchteleop.sim.surfaces import SurfaceGeometry
 
-    sc = Scenario(surface="cylinder", axis_deg=30.0, stroke_m=0.02, speed_m_s=0.05, hold_s=0.6, driver="impedance")
+    sc = Scenario(surface="cylinder", axis_deg=30.0, stroke_m=0.02, speed_m_s=0.05, hold_s=0.6,
+                  driver="impedance")
     cfg = sc.config()
     geo = SurfaceGeometry.from_config(cfg.surface)
     assert abs(float(np.dot(sweep_direction(geo), geo.axis[:2]))) < 1e-12
