@@ -185,6 +185,9 @@ class ForceConfig(_Section):
     force_time_constant_s: float = Field(0.04, gt=0.0, description="tau_force: closed force-loop time constant")
     filter_time_constant_s: float = Field(0.01, ge=0.0, description="tau_filter = M_a / B_a")
     k_a_n_per_m: float = Field(0.0, ge=0.0, description="admittance spring; > 0 leaves a steady force error")
+    drift_integral_ratio: float = Field(
+        4.0, ge=0.0, description="T_i / tau_force of the integral on the surface's depth drift (4 = critically damped, 0 = off)"
+    )
     zd_speed_max_m_s: float = Field(0.03, gt=0.0, description="saturation of the admittance reference speed")
     pd_force_max_n: float = Field(20.0, gt=0.0, description="saturation of the inner PD force along the normal")
     wrench_filter_hz: float = Field(100.0, gt=0.0, description="first-order low-pass of the measured wrench")

@@ -12,7 +12,7 @@ from touchteleop.control.model import ArmModel
 from touchteleop.control.wrench import ToolCompensation
 from touchteleop.sim.robot import SimRobot
 
-from test_control_support import new_episode, run_until_regulate
+from test_control_support import new_episode, run_until_regulate, sweep
 
 IDEAL = ["sim.plant_mismatch=false", "sensor.noise_force_n=0", "sensor.noise_torque_nm=0", "sensor.bias=[0,0,0,0,0,0]"]
 
@@ -126,3 +126,16 @@ def test_first_touch_overshoot_within_20_percent() -> None:
     ep = run_until_regulate(cfg, timeout_s=7.0)
     first_touch = [f for f, m in zip(ep.true_force_n, ep.modes) if m in ("approach/none", "contact/align")]
     assert max(first_touch) <= 1.2 * cfg.controller.force.target_n
+
+
+@pytest.mark.parametrize("surface, rms_max_n, tilt_max_deg", [("flat", 0.25, 4.0), ("incline", 0.4, 10.0)])
+def test_sliding_holds_the_normal_force(surface: str, rms_max_n: float, tilt_max_deg: float) -> None:
+    """Default plant (friction 0.3, noise, mismatch): a 50 mm/s sweep keeps contact and force."""
+    cfg = load_config(None, [f"surface.type={surface}"])  # the incline rises 15 deg along +y
+    ep = run_until_regulate(cfg, timeout_s=7.0)
+    ep.run(0.3)
+    s = sweep(ep, (0.0, 1.0), 0.05, 0.04)
+    target = cfg.controller.force.target_n
+    assert s.losses == 0 and s.true_force_n.min() > 0.0
+    assert np.sqrt(np.mean((s.true_force_n - target) ** 2)) <= rms_max_n
+    assert s.tilt_deg.max() <= tilt_max_deg

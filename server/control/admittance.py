@@ -10,7 +10,13 @@ and a stiff inner PD tracks it with a virtual normal force
 
     F_pd = K_p (z_d - z) + K_d (zd_d - zd)                  (N; K_p N/m, K_d N s/m),
 
-which the torque law maps through J^T along e_n. Saturations keep it safe: |zd_d| <=
+which the torque law maps through J^T along e_n. While the tool sweeps, the surface depth
+along e_n drifts at v_s = v_t sin(tilt) (a residual tilt of the pressing axis, a slope, a
+curve), and this type-1 loop would leave a force error B_a v_s (0.5 N at 50 mm/s and 1.2 deg
+on a 30 kN/m plate). So the damping acts relative to a drift-rate estimate,
+B_a (zd_d - v_ff), with v_ff' = (F* - F) / (B_a T_i): integral action that tracks a drifting
+surface with no steady error. With T_i = 4 tau_force the force loop stays critically damped.
+Saturations keep it safe: |zd_d|, |v_ff| <=
 zd_speed_max and |F_pd| <= pd_force_max (z_d is pulled back so the stored deflection never
 exceeds it), so losing the surface cannot wind up a lunge.
 
@@ -39,11 +45,13 @@ class NormalGains:
     ba_ns_per_m: float
     ma_kg: float
     ka_n_per_m: float
+    integral_time_s: float  # T_i of the drift-rate integral (0 = off)
 
 
 def gains_for_stiffness(stiffness_n_per_m: float, apparent_mass_kg: float, cfg: ForceConfig,
                         damped_stiffness_n_per_m: float = 0.0) -> NormalGains:
-    """K_p = alpha k (clamped), K_d = 2 zeta sqrt(M (K_p + k_damped)), B_a = tau_force k_s, M_a = tau_filter B_a.
+    """K_p = alpha k (clamped), K_d = 2 zeta sqrt(M (K_p + k_damped)), B_a = tau_force k_s, M_a = tau_filter B_a,
+    T_i = ratio tau_force.
 
     ``damped_stiffness_n_per_m`` is 0 once k is known (the paper's K_d = 2 zeta sqrt(M K_p));
     before, it is the hardest surface expected, so the first touch is damped on any surface.
@@ -54,7 +62,8 @@ def gains_for_stiffness(stiffness_n_per_m: float, apparent_mass_kg: float, cfg: 
     kd = 2.0 * cfg.zeta * math.sqrt(apparent_mass_kg * (kp + damped_stiffness_n_per_m))
     series = stiffness_n_per_m * kp / (stiffness_n_per_m + kp)
     ba = cfg.force_time_constant_s * series
-    return NormalGains(stiffness_n_per_m, kp, kd, ba, cfg.filter_time_constant_s * ba, cfg.k_a_n_per_m)
+    return NormalGains(stiffness_n_per_m, kp, kd, ba, cfg.filter_time_constant_s * ba, cfg.k_a_n_per_m,
+                       cfg.drift_integral_ratio * cfg.force_time_constant_s)
 
 
 class NormalAdmittance:
@@ -67,10 +76,12 @@ class NormalAdmittance:
         self.z_d = 0.0
         self.zd_d = 0.0
         self.z0 = 0.0
+        self.drift_m_s = 0.0  # v_ff, the surface's depth drift rate the integral has learnt
 
     def reset(self, z_d_m: float, zd_d_m_s: float = 0.0) -> None:
         """Start from a depth reference (bumpless switches choose it); z0 is set there too."""
         self.z_d, self.zd_d, self.z0 = z_d_m, zd_d_m_s, z_d_m
+        self.drift_m_s = 0.0
 
     def shift(self, dz_m: float) -> None:
         """Re-anchor after the normal rotated: the depth coordinate of the same point moved."""
@@ -78,25 +89,27 @@ class NormalAdmittance:
         self.z0 += dz_m
 
     def step_force(self, force_error_n: float, dt_s: float) -> None:
-        """Integrate M_a zdd_d = (F* - F) - B_a zd_d - K_a (z_d - z0) over one period."""
+        """Integrate M_a zdd_d = (F* - F) - B_a (zd_d - v_ff) - K_a (z_d - z0) and v_ff over one period."""
         g = self.gains
+        if g.integral_time_s > 0.0:
+            self.drift_m_s += dt_s * force_error_n / (g.ba_ns_per_m * g.integral_time_s)
+            self.drift_m_s = min(max(self.drift_m_s, -self.zd_max), self.zd_max)
+        push = force_error_n - g.ka_n_per_m * (self.z_d - self.z0) + g.ba_ns_per_m * self.drift_m_s
         if g.ma_kg > 0.0:  # semi-implicit in the damping, stable for any dt
-            self.zd_d = (self.zd_d * g.ma_kg + dt_s * (force_error_n - g.ka_n_per_m * (self.z_d - self.z0))) / (
-                g.ma_kg + dt_s * g.ba_ns_per_m
-            )
+            self.zd_d = (self.zd_d * g.ma_kg + dt_s * push) / (g.ma_kg + dt_s * g.ba_ns_per_m)
         else:
-            self.zd_d = (force_error_n - g.ka_n_per_m * (self.z_d - self.z0)) / g.ba_ns_per_m
+            self.zd_d = push / g.ba_ns_per_m
         self.zd_d = min(max(self.zd_d, -self.zd_max), self.zd_max)
         self.z_d += self.zd_d * dt_s
 
     def move(self, speed_m_s: float, dt_s: float) -> None:
         """Drive the reference at a set speed (approach, retract)."""
-        self.zd_d = speed_m_s
+        self.zd_d, self.drift_m_s = speed_m_s, 0.0
         self.z_d += speed_m_s * dt_s
 
     def hold(self, z_d_m: float) -> None:
         """Stop the reference at a depth."""
-        self.z_d, self.zd_d = z_d_m, 0.0
+        self.z_d, self.zd_d, self.drift_m_s = z_d_m, 0.0, 0.0
 
     def pd_force(self, z_m: float, zd_m_s: float) -> float:
         """F_pd = K_p (z_d - z) + K_d (zd_d - zd), saturated, with z_d pulled back to match."""

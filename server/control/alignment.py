@@ -1,21 +1,21 @@
 """Surface lock: turn the tool until it presses along the surface normal.
 
-Still (at first contact, holding a light constant force): the normal reaction N n of a
-rounded tip passes near the tip's centre of curvature, a lever L (m) from the F/T sensor
-along the tool axis a, so its moment about the sensor is m = L a x N n, and
-m_perp / (L N) = a x n is the small rotation that takes a onto n: nulling Mx, My aligns the
-tool with the surface normal. (Static friction can carry any tangential load, e.g. from
-joint friction while the arm moves, and then shifts this zero: so the tool aligns only while
-nothing moves, and afterwards holds its orientation when still.)
+The tip is a sphere of radius R whose centre c lies a lever L (m) from the F/T sensor along
+the tool axis a. Whatever the friction, the contact wrench is a single force f through the
+contact point p on that sphere (its moment about the sensor is m = p x f), and the inward
+surface normal there is the sphere's radius n = (p - c) / R. The wrench gives the line of
+action, p0 + lambda f_hat with p0 = f x m / |f|^2; the contact point is where the line leaves
+the sphere along f (the larger root of |p0 + lambda f_hat - c| = R). This is intrinsic
+contact sensing: unlike nulling Mx, My, which aligns the tool with the total force and so
+is off by atan(f_t / N) under a tangential friction load f_t (up to atan(mu) while sliding,
+and any locked-in static load while still), it reads the normal with friction in it. Its
+noise is larger by about L / R, so the wrench is low-pass filtered before the (nonlinear)
+estimate.
 
-Sliding: Coulomb friction adds mu N along the sliding direction v_hat and would tilt the
-tool by atan(mu); the normal is then the force with that component removed,
-f_c = f - (f . v_hat) v_hat (exact for isotropic Coulomb friction), at its own gain
-(0 = hold). This follows a curved surface under the sweep.
-
-The reference axis a_ref turns toward the measured normal n_hat at the rate
-omega = gain * asin|a_ref x n_hat| (rad/s), with a deadband and a rate limit, and n_hat is
-low-pass filtered. Rotating a_ref about an axis across it keeps the tool's yaw.
+The reference axis a_ref turns toward n_hat at the rate omega = gain * asin|a_ref x n_hat|
+(rad/s), with a deadband and a rate limit; still at first contact it runs at ``rate_gain``,
+and afterwards, held when still, at ``sliding_gain`` while sliding (0 = hold), which follows
+a curved surface under the sweep. Rotating a_ref about an axis across it keeps the tool's yaw.
 """
 
 from __future__ import annotations
@@ -32,14 +32,16 @@ from .filters import LowPass
 class SurfaceAlignment:
     """Holds the tool orientation reference; its z axis is the task frame's pressing direction."""
 
-    def __init__(self, cfg: AlignConfig, lever_m: float, dt_s: float, rot_ref: np.ndarray) -> None:
-        if lever_m <= 0.0:
-            raise ValueError("alignment needs a positive sensor-to-curvature-centre lever")
+    def __init__(self, cfg: AlignConfig, lever_m: float, radius_m: float, dt_s: float,
+                 rot_ref: np.ndarray) -> None:
+        if lever_m <= 0.0 or radius_m <= 0.0:
+            raise ValueError("alignment needs a positive sensor-to-tip-centre lever and tip radius")
         self.cfg = cfg
         self.lever_m = lever_m
+        self.radius_m = radius_m
         self.dt_s = dt_s
         self.rot_ref = np.array(rot_ref, dtype=float)
-        self._normal = LowPass(cfg.filter_time_constant_s, dt_s)
+        self._wrench = LowPass(cfg.filter_time_constant_s, dt_s)  # (force, moment), world
         self.tilt_rad = 0.0
         self.sliding = False
 
@@ -50,22 +52,17 @@ class SurfaceAlignment:
 
     def reset(self, rot_ref: np.ndarray) -> None:
         self.rot_ref = np.array(rot_ref, dtype=float)
-        self._normal.y = None
+        self._wrench.y = None
         self.tilt_rad = 0.0
 
-    def measured_normal(self, force_w: np.ndarray, moment_w: np.ndarray, tool_axis: np.ndarray,
-                        tangential_velocity_w: np.ndarray) -> np.ndarray:
-        """Unit pressing direction the wrench indicates (world), friction-free when sliding."""
-        speed = float(np.linalg.norm(tangential_velocity_w))
-        self.sliding = speed > self.cfg.still_speed_m_s
-        if self.sliding:
-            v_hat = tangential_velocity_w / speed
-            f_c = force_w - np.dot(force_w, v_hat) * v_hat
-            return f_c / np.linalg.norm(f_c)
-        f_n = max(float(np.dot(force_w, tool_axis)), 1e-9)
-        m_perp = moment_w - np.dot(moment_w, tool_axis) * tool_axis
-        tilt = m_perp / (self.lever_m * f_n)  # rotation vector taking the axis onto f
-        n = tool_axis + np.cross(tilt, tool_axis)
+    def measured_normal(self, force_w: np.ndarray, moment_w: np.ndarray, tool_axis: np.ndarray) -> np.ndarray:
+        """Unit inward surface normal at the contact point the wrench indicates (world)."""
+        f2 = float(force_w @ force_w)
+        f_hat = force_w / math.sqrt(f2)
+        d = np.cross(force_w, moment_w) / f2 - self.lever_m * tool_axis  # line foot - sphere centre
+        along = float(d @ f_hat)
+        root = math.sqrt(max(along * along - float(d @ d) + self.radius_m**2, 0.0))  # 0: line misses
+        n = d + (root - along) * f_hat
         return n / np.linalg.norm(n)
 
     def update(self, force_w: np.ndarray, moment_w: np.ndarray, tool_axis: np.ndarray,
@@ -78,12 +75,12 @@ class SurfaceAlignment:
         c = self.cfg
         if float(np.dot(force_w, tool_axis)) < c.min_force_n:
             return self.tilt_rad
-        sliding = float(np.linalg.norm(tangential_velocity_w)) > c.still_speed_m_s
-        if not (sliding or still_allowed):
-            self._normal.y = None
+        self.sliding = float(np.linalg.norm(tangential_velocity_w)) > c.still_speed_m_s
+        if not (self.sliding or still_allowed):
+            self._wrench.y = None
             return self.tilt_rad
-        n_hat = self._normal(self.measured_normal(force_w, moment_w, tool_axis, tangential_velocity_w))
-        n_hat = n_hat / np.linalg.norm(n_hat)
+        wrench = self._wrench(np.concatenate([force_w, moment_w]))
+        n_hat = self.measured_normal(wrench[:3], wrench[3:], tool_axis)
         cross = np.cross(self.axis, n_hat)
         sin_tilt = float(np.linalg.norm(cross))
         self.tilt_rad = math.asin(min(sin_tilt, 1.0))

@@ -79,7 +79,8 @@ class Controller:
         self.force_noise_std_n = 0.0
         self._wrench_filter = LowPass(1.0 / (2.0 * math.pi * c.force.wrench_filter_hz), self.dt_s)
         self.machine = ModeMachine(c.contact, c.estimator.enabled)
-        self.alignment = SurfaceAlignment(c.align, alignment_lever_m(cfg), self.dt_s, TOOL_DOWN)
+        self.alignment = SurfaceAlignment(c.align, alignment_lever_m(cfg), cfg.tool.contact_radius_m, self.dt_s,
+                                          TOOL_DOWN)
         self.nominal_gains = gains_for_stiffness(
             c.force.nominal_stiffness_n_per_m, arm.apparent_mass_kg(TOOL_DOWN[:, 2]), c.force,
             c.force.prior_stiffness_max_n_per_m)
