@@ -200,6 +200,7 @@ class ContactConfig(_Section):
     auto_engage: bool = Field(True, description="start the approach by itself once settled in free mode")
     engage_delay_s: float = Field(0.5, ge=0.0, description="free-mode settling time before auto-engage")
     approach_speed_m_s: float = Field(0.005, gt=0.0, description="impact peak ~ v sqrt(k m): keep it slow")
+    lift_speed_m_s: float = Field(0.03, gt=0.0, description="leaving the surface (release, e-stop): ramps the force off fast")
     approach_travel_max_m: float = Field(0.05, gt=0.0, description="give up (back to free) past this")
     threshold_n: float = Field(0.8, gt=0.0, description="F_th: contact when the force exceeds it")
     release_n: float = Field(0.3, ge=0.0, description="contact lost below it (hysteresis)")

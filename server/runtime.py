@@ -67,7 +67,8 @@ class Runtime:
         self.limiter = ReferenceLimiter(cfg.mapping, tip0[:2])
         self.frames = FrameHub()
         self.supervisor = Supervisor(cfg.safety)
-        self.safety = SafetyMode.RELEASED
+        self.safety = SafetyMode.RELEASED  # no operator yet: never pressing unattended
+        self.controller.disengage(0.0)
         self.trials = TrialManager(cfg, cfg.controller.force.target_n)
         self.sticks = StickInput(cfg, self.mapper.camera, tip0[:2])
         self._stick_client: str | None = None
@@ -127,7 +128,8 @@ class Runtime:
             return None
         with self._lock:
             stroke = self._stroke
-            if msg.phase == "down":
+            # A move with no stroke open starts one: its "down" may have been lost on the link.
+            if msg.phase == "down" or (msg.phase == "move" and stroke is None):
                 if stroke is not None and stroke != Stroke(client_id, msg.id):
                     return None  # a second finger never moves the robot
                 self._stroke = Stroke(client_id, msg.id)
@@ -236,7 +238,7 @@ class Runtime:
     def _tick(self, step: int) -> None:
         state = self.robot.read()
         if step % SNAPSHOT_EVERY_STEPS == 0:
-            self._supervise()
+            self._supervise(state.t_s)
         with self._lock:
             target = self._target_xy
         ref_xy = self.limiter.step(target, self.dt_s)
@@ -261,9 +263,15 @@ class Runtime:
             with self._lock:
                 self._target_xy = ref
 
-    def _supervise(self) -> None:
-        """Apply the safety mode: anything but an attended operator freezes the reference."""
-        self.safety = self.supervisor.evaluate(time.monotonic())
+    def _supervise(self, t_s: float) -> None:
+        """Apply the safety mode: anything but an attended operator freezes the reference;
+        released or e-stopped, the force ramps off and the tool lifts to its hover height."""
+        previous, self.safety = self.safety, self.supervisor.evaluate(time.monotonic())
+        pressing_allowed = self.safety in (SafetyMode.ATTENDED, SafetyMode.HOLD)
+        if pressing_allowed and previous not in (SafetyMode.ATTENDED, SafetyMode.HOLD):
+            self.controller.engage()
+        elif not pressing_allowed and previous in (SafetyMode.ATTENDED, SafetyMode.HOLD):
+            self.controller.disengage(t_s)
         if self.safety is not SafetyMode.ATTENDED:
             with self._lock:
                 self._stroke = None
@@ -292,6 +300,7 @@ class Runtime:
                 "ref": [round(float(x), 5) for x in ref],
                 "target": [round(float(x), 5) for x in self._target_xy],
                 "normal_force": round(float(normal_force), 3),
+                "sim_contact_force": round(self.robot.true_contact_force_n(), 3),  # simulator ground truth
                 "wrench": [round(float(x), 3) for x in wrench],
                 "mode": "estop" if self.safety is SafetyMode.ESTOP else control.pop("mode"),
                 **control,

@@ -193,3 +193,36 @@ def test_deadman_holds_then_releases_on_silence(server):
 def test_health_is_open_and_reports_clients(server):
     health = get_json(server.url + "/healthz")
     assert health["ok"] and health["frames"] > 0
+
+
+def test_socket_killed_mid_contact_releases_the_force_and_lifts(server):
+    """Operator in contact, then the socket dies: hold, then the force ramps off and the tool lifts."""
+    from touchteleop.config import Config
+
+    cfg = Config()
+    z_surface = server.config()["surface"]["height_m"]
+    unload_s = (cfg.controller.hover_height_m + 0.01) / cfg.controller.contact.lift_speed_m_s
+    release_by_s = cfg.safety.heartbeat_timeout_s + cfg.safety.unattended_release_s + unload_s + 0.5
+
+    async def go():
+        async with connect(server.ws_base, server.token) as op:
+            await op.take_control()
+            deadline = time.monotonic() + 30
+            while server.state()["sim_contact_force"] < 0.8 * cfg.controller.force.target_n:
+                assert time.monotonic() < deadline, "never reached contact"
+                await asyncio.sleep(0.1)
+        t_closed = time.monotonic()
+        pressed_while_holding = []
+        while time.monotonic() - t_closed < release_by_s:
+            st = server.state()
+            if st["safety"] == "hold":
+                pressed_while_holding.append(st["sim_contact_force"])
+            if st["safety"] == "released" and st["sim_contact_force"] < 0.5 and st["ee"][2] > z_surface + 0.005:
+                break
+            await asyncio.sleep(0.05)
+        else:
+            raise AssertionError(f"still pressing {st['sim_contact_force']:.2f} N at z={st['ee'][2]:.4f} "
+                                 f"{release_by_s:.1f} s after the socket closed")
+        assert pressed_while_holding and min(pressed_while_holding) > 0.5  # hold means stay in contact
+
+    run(go())

@@ -214,7 +214,8 @@ class Controller:
             self._target_n = 0.0
             hover = np.array([arm.tip_pos_m[0], arm.tip_pos_m[1], self.hover_z_m])
             err = float(self.alignment.axis @ hover) - self.admittance.z_d
-            step = min(abs(err), c.contact.approach_speed_m_s * dt)
+            speed = c.contact.lift_speed_m_s if err < 0 else c.contact.approach_speed_m_s  # out: fast
+            step = min(abs(err), speed * dt)
             self.admittance.hold(self.admittance.z_d + math.copysign(step, err))
             return
         if mode == Mode.APPROACH:
