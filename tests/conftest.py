@@ -6,6 +6,7 @@ import contextlib
 import json
 import os
 import socket
+import ssl
 import subprocess
 import sys
 import time
@@ -29,18 +30,19 @@ TEST_TOKEN = "test-token-0123456789"
 def get_json(url: str, timeout: float = 5.0, token: str | None = None, method: str = "GET"):
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     req = urllib.request.Request(url, headers=headers, method=method)
-    with urllib.request.urlopen(req, timeout=timeout) as r:
+    context = ssl._create_unverified_context() if url.startswith("https") else None  # self-signed test certs
+    with urllib.request.urlopen(req, timeout=timeout, context=context) as r:
         return json.loads(r.read())
 
 
 class ServerHandle:
-    def __init__(self, proc: subprocess.Popen, port: int, token: str) -> None:
+    def __init__(self, proc: subprocess.Popen, port: int, token: str, scheme: str = "http") -> None:
         self.proc = proc
         self.port = port
         self.token = token
-        self.url = f"http://127.0.0.1:{port}"
+        self.url = f"{scheme}://127.0.0.1:{port}"
         self.page_url = f"{self.url}/?token={token}"
-        self.ws_base = f"ws://127.0.0.1:{port}/ws"
+        self.ws_base = f"{'wss' if scheme == 'https' else 'ws'}://127.0.0.1:{port}/ws"
         self.ws_url = f"{self.ws_base}?token={token}"
 
     def state(self) -> dict:
@@ -54,7 +56,8 @@ class ServerHandle:
 
 
 @contextlib.contextmanager
-def launch_server(*overrides: str, wait_frames: bool = True, timeout_s: float = 60.0) -> Iterator[ServerHandle]:
+def launch_server(*overrides: str, wait_frames: bool = True, timeout_s: float = 60.0,
+                  scheme: str = "http") -> Iterator[ServerHandle]:
     """Run ``touchteleop serve`` in a subprocess until it answers (and renders), then stop it."""
     port = free_port()
     cmd = [sys.executable, "-m", "touchteleop", "serve", "--port", str(port), "--log-level", "warning",
@@ -62,7 +65,7 @@ def launch_server(*overrides: str, wait_frames: bool = True, timeout_s: float = 
     for item in overrides:
         cmd += ["--set", item]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    handle = ServerHandle(proc, port, TEST_TOKEN)
+    handle = ServerHandle(proc, port, TEST_TOKEN, scheme)
     try:
         deadline = time.monotonic() + timeout_s
         while True:

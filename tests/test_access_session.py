@@ -226,3 +226,27 @@ def test_socket_killed_mid_contact_releases_the_force_and_lifts(server):
         assert pressed_while_holding and min(pressed_while_holding) > 0.5  # hold means stay in contact
 
     run(go())
+
+
+def test_tls_serves_https(tmp_path):
+    """The documented self-signed certificate recipe, then https and wss on it."""
+    import shutil
+    import ssl
+    import subprocess
+
+    openssl = shutil.which("openssl")
+    assert openssl, "openssl is needed for the TLS recipe"
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run([openssl, "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert),
+                    "-days", "1", "-subj", "/CN=touchteleop", "-addext", "subjectAltName=IP:127.0.0.1"],
+                   check=True, capture_output=True)
+    with launch_server(f"server.certfile={cert}", f"server.keyfile={key}", scheme="https") as srv:
+        ctx = ssl.create_default_context(cafile=str(cert))
+        with urllib.request.urlopen(srv.url + "/healthz", context=ctx, timeout=5) as r:
+            assert json.loads(r.read())["ok"]
+
+        async def wss():
+            async with websockets.connect(srv.ws_url, ssl=ctx) as ws:
+                assert json.loads(await ws.recv())["type"] == "hello"
+
+        run(wss())
