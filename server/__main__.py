@@ -68,6 +68,12 @@ def cmd_check_control(args: argparse.Namespace) -> int:
     return run(args)
 
 
+def cmd_bench_load(args: argparse.Namespace) -> int:
+    from .bench.load import run
+
+    return run(args)
+
+
 def cmd_bench_control(args: argparse.Namespace) -> int:
     from .bench.control import run
 
@@ -104,6 +110,11 @@ def build_parser() -> argparse.ArgumentParser:
     stream.add_argument("--seconds", type=float, default=6.0, help="measurement time per case")
     stream.add_argument("--json", action="store_true", help="print one JSON object on the last line")
     stream.set_defaults(func=cmd_bench_stream)
+    load = bench_sub.add_parser("load", help="one operator and 1/5/20 spectators: fps, rtf, latency, CPU, memory")
+    common(load)
+    load.add_argument("--seconds", type=float, default=6.0, help="measurement time per case")
+    load.add_argument("--json", action="store_true", help="print one JSON object on the last line")
+    load.set_defaults(func=cmd_bench_load)
     control = bench_sub.add_parser("control", help="force-control matrix with two baselines, against ground truth")
     common(control)
     control.add_argument("--quick", action="store_true", help="a small subset of the matrix")
