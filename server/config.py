@@ -221,7 +221,9 @@ class AlignConfig(_Section):
     lever_m: float = Field(0.0, ge=0.0, description="sensor to the tip's centre of curvature; 0 = from the tool")
     rate_gain_1_s: float = Field(8.0, gt=0.0, description="tilt rate per radian of tilt error while still")
     sliding_gain_1_s: float = Field(8.0, ge=0.0, description="the same while sliding (0 = hold)")
-    rate_max_deg_s: float = Field(20.0, gt=0.0)
+    rate_max_deg_s: float = Field(
+        10.0, gt=0.0, description="at 1 N the friction-free normal reads ~3 deg of noise per 50 ms: limits noise-driven turns"
+    )
     deadband_deg: float = Field(0.3, ge=0.0)
     still_speed_m_s: float = Field(0.004, gt=0.0, description="tangential speed below which the tool is still")
     filter_time_constant_s: float = Field(0.05, ge=0.0, description="low-pass of the tilt error")

@@ -128,7 +128,7 @@ def test_first_touch_overshoot_within_20_percent() -> None:
     assert max(first_touch) <= 1.2 * cfg.controller.force.target_n
 
 
-@pytest.mark.parametrize("surface, rms_max_n, tilt_max_deg", [("flat", 0.25, 4.0), ("incline", 0.4, 10.0)])
+@pytest.mark.parametrize("surface, rms_max_n, tilt_max_deg", [("flat", 0.25, 4.0), ("incline", 0.4, 5.0)])
 def test_sliding_holds_the_normal_force(surface: str, rms_max_n: float, tilt_max_deg: float) -> None:
     """Default plant (friction 0.3, noise, mismatch): a 50 mm/s sweep keeps contact and force."""
     cfg = load_config(None, [f"surface.type={surface}"])  # the incline rises 15 deg along +y

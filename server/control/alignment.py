@@ -10,7 +10,9 @@ contact sensing: unlike nulling Mx, My, which aligns the tool with the total for
 is off by atan(f_t / N) under a tangential friction load f_t (up to atan(mu) while sliding,
 and any locked-in static load while still), it reads the normal with friction in it. Its
 noise is larger by about L / R, so the wrench is low-pass filtered before the (nonlinear)
-estimate.
+estimate, and about the sphere's centre: that moment, R n x f, stays put while the tool turns
+about its tip, where the moment about the sensor turns with the tool and a filtered one would
+lag it by L times the turn (measured: the estimate followed the turning reference by 8 deg).
 
 The reference axis a_ref turns toward n_hat at the rate omega = gain * asin|a_ref x n_hat|
 (rad/s), with a deadband and a rate limit; still at first contact it runs at ``rate_gain``,
@@ -55,11 +57,14 @@ class SurfaceAlignment:
         self._wrench.y = None
         self.tilt_rad = 0.0
 
-    def measured_normal(self, force_w: np.ndarray, moment_w: np.ndarray, tool_axis: np.ndarray) -> np.ndarray:
-        """Unit inward surface normal at the contact point the wrench indicates (world)."""
+    def measured_normal(self, force_w: np.ndarray, moment_centre_w: np.ndarray) -> np.ndarray:
+        """Unit inward surface normal at the contact point the wrench indicates (world).
+
+        ``moment_centre_w`` is the contact moment about the tip sphere's centre, (p - c) x f.
+        """
         f2 = float(force_w @ force_w)
         f_hat = force_w / math.sqrt(f2)
-        d = np.cross(force_w, moment_w) / f2 - self.lever_m * tool_axis  # line foot - sphere centre
+        d = np.cross(force_w, moment_centre_w) / f2  # foot of the line of action, from the centre
         along = float(d @ f_hat)
         root = math.sqrt(max(along * along - float(d @ d) + self.radius_m**2, 0.0))  # 0: line misses
         n = d + (root - along) * f_hat
@@ -79,8 +84,9 @@ class SurfaceAlignment:
         if not (self.sliding or still_allowed):
             self._wrench.y = None
             return self.tilt_rad
-        wrench = self._wrench(np.concatenate([force_w, moment_w]))
-        n_hat = self.measured_normal(wrench[:3], wrench[3:], tool_axis)
+        moment_centre_w = moment_w - self.lever_m * np.cross(tool_axis, force_w)
+        wrench = self._wrench(np.concatenate([force_w, moment_centre_w]))
+        n_hat = self.measured_normal(wrench[:3], wrench[3:])
         cross = np.cross(self.axis, n_hat)
         sin_tilt = float(np.linalg.norm(cross))
         self.tilt_rad = math.asin(min(sin_tilt, 1.0))
