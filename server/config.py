@@ -167,7 +167,9 @@ class ForceConfig(_Section):
     (K_d = 2 zeta sqrt(M (Kp + k_max))); afterwards Kp = alpha k_est, Kd = 2 zeta sqrt(M Kp) with M
     the arm's apparent mass along the normal, B_a = tau_force (alpha/(1+alpha)) k_est (the
     series stiffness of the inner loop and the surface sets the force-loop gain) and
-    M_a = B_a tau_filter, so the force dynamics are the same on soft and hard surfaces.
+    M_a = B_a tau_filter, so the force dynamics are the same on soft and hard surfaces. An integral
+    on the force error learns the rate at which the surface's depth drifts under a sweep, so a
+    slope or a residual tilt leaves no steady force error.
     """
 
     target_n: float = Field(5.0, gt=0.0, le=30.0, description="F*: the normal force held in contact")
@@ -215,8 +217,9 @@ class ContactConfig(_Section):
 
 
 class AlignConfig(_Section):
-    """Surface lock: null Mx, My at first contact (still), then hold, or follow the friction-free
-    force direction while sliding."""
+    """Surface lock: turn the tool onto the contact normal read from the wrench and the rounded tip's
+    geometry (intrinsic contact sensing, friction-free) at first contact (still), then hold it when
+    still and follow the normal while sliding."""
 
     lever_m: float = Field(0.0, ge=0.0, description="sensor to the tip's centre of curvature; 0 = from the tool")
     rate_gain_1_s: float = Field(8.0, gt=0.0, description="tilt rate per radian of tilt error while still")

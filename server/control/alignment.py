@@ -52,11 +52,6 @@ class SurfaceAlignment:
         """Pressing direction e_n (world): the reference tool axis."""
         return self.rot_ref[:, 2]
 
-    def reset(self, rot_ref: np.ndarray) -> None:
-        self.rot_ref = np.array(rot_ref, dtype=float)
-        self._wrench.y = None
-        self.tilt_rad = 0.0
-
     def measured_normal(self, force_w: np.ndarray, moment_centre_w: np.ndarray) -> np.ndarray:
         """Unit inward surface normal at the contact point the wrench indicates (world).
 

@@ -1,7 +1,7 @@
 """Modes of the force controller and the contact detector that switches them.
 
     free --engage--> approach --F > F_th for dwell_on--> contact
-    contact: align (null Mx, My at a light force) -> estimate (force ramp) -> regulate (F*)
+    contact: align (onto the contact normal at a light force) -> estimate (force ramp) -> regulate (F*)
     contact --F < F_release for dwell_off--> hold (back off, stand still) --hold_s--> approach
     approach --travel > travel_max--> free          any --joint speed too high--> estop
 

@@ -8,7 +8,7 @@ reference z_d:
 
 * free: hover ``hover_height_m`` above the nominal surface height, tool straight down;
 * approach: z_d moves along e_n at ``approach_speed_m_s``;
-* contact / align: hold ``align_force_n`` and turn the tool to null Mx, My;
+* contact / align: hold ``align_force_n`` and turn the tool onto the contact normal;
 * contact / estimate: the force ramp of the stiffness estimator, then gains from k_est;
 * contact / regulate: the admittance holds F* (or its profile) while the operator steers;
 * hold: after a contact loss, back off ``retract_m`` and stand still, then re-approach;
