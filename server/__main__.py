@@ -74,6 +74,12 @@ def cmd_bench_load(args: argparse.Namespace) -> int:
     return run(args)
 
 
+def cmd_check_task(args: argparse.Namespace) -> int:
+    from .tasks.check import run
+
+    return run(args, _config(args))
+
+
 def cmd_bench_control(args: argparse.Namespace) -> int:
     from .bench.control import run
 
@@ -132,6 +138,12 @@ def build_parser() -> argparse.ArgumentParser:
     common(check_control)
     check_control_arguments(check_control)
     check_control.set_defaults(func=cmd_check_control)
+    from .tasks.check import add_arguments as check_task_arguments
+
+    check_task = check_sub.add_parser("task", help="one headless trial of a task in a condition, scored")
+    common(check_task)
+    check_task_arguments(check_task)
+    check_task.set_defaults(func=cmd_check_task)
     return parser
 
 

@@ -138,9 +138,9 @@ class TrialManager:
         return self._trial is not None and self._status not in ENDED
 
     def drives_reference(self) -> bool:
-        """An autonomous trial is moving the tool: operator input would fight it."""
+        """An autonomous (or scripted) trial is moving the tool: operator input would fight it."""
         trial = self._trial
-        return self.active and trial is not None and trial.mode == "autonomous"
+        return self.active and trial is not None and trial.driver == "scripted"
 
     def start(self, task: str, mode: str, tool_xy_m: np.ndarray, driver: Driver = "operator",
               seed: int | None = None) -> dict:
@@ -224,7 +224,7 @@ class TrialManager:
             self._began = self._began or regulating
             if not self._began:
                 return None  # nothing is scored, nothing moves, until the swab is in contact
-            if trial.playback is not None:
+            if trial.driver == "scripted":
                 self._hold(trial, not (attended and regulating))
             target = trial.tick(ToolSample(t_s, tip_xy_m, normal_force_n))
             if trial.done:
@@ -233,20 +233,24 @@ class TrialManager:
             self._status = self._running_status(trial)
             if t_s >= self._next_publish_s:
                 self._publish(t_s)
-            return target if trial.playback is not None and not self._held else None
+            return target if trial.driver == "scripted" and not self._held else None
 
     def _hold(self, trial: Trial, hold: bool) -> None:
         if hold == self._held:
             return
         self._held = hold
+        if trial.playback is None:
+            return  # a scripted operator's targets are simply not taken while held
         if hold:
             trial.playback.pause()
         elif not self._operator_paused:
             trial.playback.resume()
 
     def _running_status(self, trial: Trial) -> str:
-        if trial.playback is not None and (self._held or self._operator_paused):
+        if self._held or self._operator_paused:
             return "held" if self._held else "paused"
+        if trial.playback is not None and trial.playback.phase == "approach":
+            return "approach"
         return "running" if trial.started else "waiting"
 
     def _end(self, trial: Trial) -> None:

@@ -3,8 +3,10 @@
 import { Camera } from "./camera.js";
 import { Connection } from "./connection.js";
 import { PointerInput } from "./input.js";
+import { StickControl } from "./joystick.js";
 import { Overlay } from "./overlay.js";
 import { SessionUi, clientKey } from "./session.js";
+import { TaskLayer, TaskPanel } from "./tasks.js";
 
 const $ = (id) => document.getElementById(id);
 const view = $("view");
@@ -94,6 +96,7 @@ function onFrameShown(header) {
   view.dataset.framesShown = Number(view.dataset.framesShown || 0) + 1;
   overlay.setState(header.state);
   updateHud(header.state);
+  panel.setState(header.state);
   if (header.seq > lastSeq) {
     lastSeq = header.seq;
     const ms = input.latencyFor(header.seq);
@@ -107,6 +110,8 @@ const conn = new Connection({
   onHello: (msg) => {
     setConfig(msg.config);
     session.startHeartbeat(msg.config.safety.heartbeat_period_s);
+    stick.setConfig(msg.config.joystick);
+    panel.load().catch((err) => console.warn("could not load the tasks:", err));
   },
   onFrame: (header, blob) => {
     pendingFrame = { header, blob };
@@ -114,11 +119,14 @@ const conn = new Connection({
   },
   onMessage: (msg) => {
     if (msg.type === "session") session.update(msg);
+    else if (msg.type === "trial") panel.setTrial(msg.trial);
+    else if (msg.type === "result") panel.showResult(msg);
     else if (msg.type === "input" && !msg.accepted) showToast("Touch closer to the tool");
     else if (msg.type === "error") {
       if (msg.code === "not_operator") showToast("Take control to drive");
       else if (msg.code === "estop_active") showToast("Emergency stop: re-arm first");
       else if (msg.code === "control_held") showToast(msg.message);
+      else if (msg.code === "trial_autonomous") showToast("Autonomous run: pause or abort it to drive");
       console.warn("server refused a message:", msg.code, msg.message);
     }
   },
@@ -126,10 +134,23 @@ const conn = new Connection({
 
 const session = new SessionUi((msg) => conn.send(msg));
 
+const taskLayer = new TaskLayer(overlay);
+overlay.addLayer(taskLayer);
+const panel = new TaskPanel({ layer: taskLayer, session, toast: showToast });
+
 const input = new PointerInput(view, {
-  canDrive: () => session.claimForTouch(),
+  canDrive: () => panel.condition !== "joystick" && session.claimForTouch(),
   send: (msg) => conn.send(msg),
   onFinger: (uv) => overlay.setFinger(uv),
+});
+
+const stick = new StickControl({
+  send: (msg) => conn.send(msg),
+  canDrive: () => session.claimForTouch(),
+  enabled: () => panel.condition === "joystick",
+  nextSeq: () => (input.seq += 1),
+  base: $("vstick"),
+  knob: $("vstick-knob"),
 });
 
 window.addEventListener("resize", fitView);

@@ -13,6 +13,7 @@ export class Overlay {
     this.state = null;
     this.finger = null; // [u, v] while a finger is down
     this.trace = []; // {t, uv}
+    this.layers = []; // drawn over the workspace bounds, under the trace and the tool: {draw(overlay)}
     this.dirty = true;
     const loop = () => {
       if (this.dirty) this.draw();
@@ -34,6 +35,15 @@ export class Overlay {
       this.trace.push({ t: now, uv: this.camera.project(state.ee) });
       while (this.trace.length && now - this.trace[0].t > TRACE_SECONDS) this.trace.shift();
     }
+    this.dirty = true;
+  }
+
+  addLayer(layer) {
+    this.layers.push(layer);
+    this.dirty = true;
+  }
+
+  invalidate() {
     this.dirty = true;
   }
 
@@ -62,6 +72,7 @@ export class Overlay {
     const s = this.scale || 1;
     const z = this.config.surface.height_m;
     this.drawWorkspace(z, s);
+    for (const layer of this.layers) layer.draw(this);
     this.drawTrace(s);
     if (this.state?.ee) {
       const [x, y] = this.px(this.camera.project(this.state.ee));
