@@ -292,6 +292,7 @@ async def latency_phase(c: Console, cfg, seconds: float) -> LatencyResult:
         t_end = time.perf_counter() + seconds
         n = 0
         u = v = 0.5
+        stroke_lost = False
         while time.perf_counter() < t_end or len(samples_ms) < LATENCY_MIN_SAMPLES:
             if time.perf_counter() > t_end + 3 * seconds:
                 break
@@ -300,8 +301,9 @@ async def latency_phase(c: Console, cfg, seconds: float) -> LatencyResult:
             u, v = (float(x) for x in camera.project(p))
             op.frame_event.clear()
             t_send = time.perf_counter()
-            seq = await op.pointer("down" if n == 0 else "move", u, v)
+            seq = await op.pointer("down" if n == 0 or stroke_lost else "move", u, v)
             n += 1
+            stroke_lost = False
             try:
                 async with asyncio.timeout(LATENCY_TIMEOUT_S):
                     while op.frame_header is None or op.frame_header["seq"] < seq:
@@ -309,7 +311,10 @@ async def latency_phase(c: Console, cfg, seconds: float) -> LatencyResult:
                         op.frame_event.clear()
                 samples_ms.append((time.perf_counter() - t_send) * 1e3)
             except TimeoutError:
+                # Most likely the deadman held the robot (a heartbeat came late on a starved
+                # machine) and dropped the stroke, so moves are ignored: put the finger down again.
                 timeouts += 1
+                stroke_lost = True
             if op.errors:
                 raise RuntimeError(f"the console refused a bench input: {op.errors[0]}")
             await asyncio.sleep(random.uniform(0.0, render_period_s))
@@ -383,7 +388,8 @@ ROWS: tuple[tuple[str, str, str], ...] = (
     ("rtf, worst 1 s window", "rtf_window_min", "{:.3f}"),
     ("bytes per frame", "bytes_per_frame", "{:.0f}"),
     ("latency ms p50 / p95", ("latency_ms_p50", "latency_ms_p95"), "{:.1f} / {:.1f}"),
-    ("latency ms max (samples)", ("latency_ms_max", "latency_samples"), "{:.1f} ({:d})"),
+    ("latency ms max (samples, timeouts)", ("latency_ms_max", "latency_samples", "latency_timeouts"),
+     "{:.1f} ({:d}, {:d})"),
     (f"uncapped render.fps={UNCAPPED_FPS:g}: fps", "fps_uncapped", "{:.1f}"),
     ("  uncapped: render / encode ms", ("render_ms_uncapped", "encode_ms_uncapped"), "{:.1f} / {:.1f}"),
     ("  uncapped: rtf", "rtf_uncapped", "{:.3f}"),
