@@ -40,8 +40,11 @@ def pointer_text(u: float, v: float, seq: int, phase: str = "move") -> str:
 
 
 def steering(state: dict) -> dict:
-    """The parts of the state that a refused message must leave alone (inputs set only these)."""
-    return {"target": state["target"], "seq": state["seq"], "mode": state["mode"], "safety": state.get("safety")}
+    """The parts of the state that a refused message must leave alone: the only ones inputs set.
+
+    (``mode`` moves by itself from approach to contact, and ``safety`` follows heartbeat timing.)
+    """
+    return {"target": state["target"], "seq": state["seq"]}
 
 
 async def until(predicate, what: str) -> None:
@@ -120,7 +123,8 @@ def test_each_bad_kind_gets_an_error_and_changes_nothing(console):
             assert not [t for t in op.texts if t.get("type") == "input"]  # nothing reached the mapper
             assert not watcher.errors
             assert op.role == "operator"  # still in control, still served: the same message, valid, moves it
-            await op.ws.send(pointer_text(u + 0.002, v, seq))
+            # (as a "down": on a starved machine a late heartbeat makes the deadman drop the stroke)
+            await op.ws.send(pointer_text(u + 0.002, v, seq, "down"))
             await until(lambda: console.state()["seq"] == seq, "the valid input to apply")
             moved = (await state_of(console))["target"]
             assert np.linalg.norm(np.subtract(moved, before["target"])) > 0.001
@@ -167,8 +171,8 @@ def test_a_touch_farther_than_d_max_from_the_tool_does_not_move_it(console):
             assert (verdict["seq"], verdict["accepted"], verdict["v"]) == (seq, False, 1)
             assert "d_max" in verdict["reason"]
             assert (await state_of(console))["target"] == state["target"]
-            # dragging on from there, still far, does not move it either
-            await op.ws.send(pointer_text(u, v + 0.001, seq + 1))
+            # touching again nearby, still far, does not move it either
+            await op.ws.send(pointer_text(u, v + 0.001, seq + 1, "down"))
             await until(lambda: sum(t.get("type") == "input" for t in op.texts) >= 2, "the second verdict")
             assert [t["accepted"] for t in op.texts if t.get("type") == "input"] == [False, False]
             assert (await state_of(console))["target"] == state["target"]
@@ -188,7 +192,7 @@ def test_a_touch_near_the_tool_on_the_same_path_moves_the_target(console):
             u, v, seq = await operator_on_tool(console, op)
             ee = np.array((await state_of(console))["ee"])
             goal = ee + np.array([0.0, -0.005, 0.0])
-            await op.ws.send(pointer_text(*camera().project(goal), seq))
+            await op.ws.send(pointer_text(*camera().project(goal), seq, "down"))
             await until(lambda: console.state()["seq"] == seq, "the input to apply")
             assert (await state_of(console))["target"] == pytest.approx(goal[:2].tolist(), abs=1e-4)
             await op.ws.send(pointer_text(*camera().project(goal), seq + 1, "up"))
