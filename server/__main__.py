@@ -15,6 +15,7 @@ SERVE_FLAGS = {
     "link_delay_ms": ("link.input_delay_ms", "link.output_delay_ms"),
     "link_jitter_ms": ("link.input_jitter_ms", "link.output_jitter_ms"),
     "link_loss": ("link.input_loss", "link.output_loss"),
+    "inspector_port": "inspector.port",
 }
 
 
@@ -26,6 +27,8 @@ def _config(args: argparse.Namespace) -> Config:
             overrides += [f"{k}={value}" for k in ((keys,) if isinstance(keys, str) else keys)]
     if getattr(args, "spectators", False):
         overrides.append("server.spectators_without_token=true")
+    if getattr(args, "inspector_port", None) is not None:
+        overrides.append("inspector.enabled=true")
     return load_config(args.config, overrides)
 
 
@@ -42,18 +45,34 @@ def cmd_serve(args: argparse.Namespace) -> int:
     cfg.server.token = token
     if bool(cfg.server.certfile) != bool(cfg.server.keyfile):
         raise ValueError("TLS needs both --certfile and --keyfile")
-    app = create_app(cfg)
+    runtime = inspector = None
+    if cfg.inspector.enabled:
+        from .inspector import start_for_console
+
+        runtime, inspector = start_for_console(cfg)
+    app = create_app(cfg, runtime)
     host = cfg.server.host
     shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
     scheme = "https" if cfg.server.certfile else "http"
     print(f"touchteleop console: {scheme}://{shown}:{cfg.server.port}/?token={token}", flush=True)
     for name in ("uvicorn.access", "uvicorn.error", "touchteleop"):
         logging.getLogger(name).addFilter(RedactTokens())
-    uvicorn.run(
-        app, host=host, port=cfg.server.port, log_level=args.log_level, ws_max_size=cfg.server.ws_max_bytes,
-        ssl_certfile=cfg.server.certfile or None, ssl_keyfile=cfg.server.keyfile or None,
-    )
+    try:
+        uvicorn.run(
+            app, host=host, port=cfg.server.port, log_level=args.log_level,
+            ws_max_size=cfg.server.ws_max_bytes,
+            ssl_certfile=cfg.server.certfile or None, ssl_keyfile=cfg.server.keyfile or None,
+        )
+    finally:
+        if inspector is not None:
+            inspector.stop()
     return 0
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from .inspector import run_standalone
+
+    return run_standalone(_config(args), attend=args.attend)
 
 
 def cmd_bench_stream(args: argparse.Namespace) -> int:
@@ -68,16 +87,16 @@ def cmd_check_control(args: argparse.Namespace) -> int:
     return run(args)
 
 
-def cmd_bench_load(args: argparse.Namespace) -> int:
-    from .bench.load import run
-
-    return run(args)
-
-
 def cmd_check_task(args: argparse.Namespace) -> int:
     from .tasks.check import run
 
     return run(args, _config(args))
+
+
+def cmd_bench_load(args: argparse.Namespace) -> int:
+    from .bench.load import run
+
+    return run(args)
 
 
 def cmd_bench_control(args: argparse.Namespace) -> int:
@@ -107,7 +126,16 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--link-jitter-ms", type=float, help="simulated jitter (uniform +-), both directions")
     serve.add_argument("--link-loss", type=float, help="simulated loss probability, both directions")
     serve.add_argument("--log-level", default="info", choices=["critical", "error", "warning", "info", "debug"])
+    serve.add_argument("--inspector-port", type=int, metavar="PORT",
+                       help="also start the 3D inspector on this loopback port (0 = any free port)")
     serve.set_defaults(func=cmd_serve)
+
+    inspect = sub.add_parser("inspect", help="the 3D inspector alone, on a headless runtime (no web console)")
+    common(inspect)
+    inspect.add_argument("--port", dest="inspector_port", type=int, help="loopback port (default 8001)")
+    inspect.add_argument("--attend", action="store_true",
+                         help="count as a present operator: the robot approaches and presses the surface")
+    inspect.set_defaults(func=cmd_inspect)
 
     bench = sub.add_parser("bench", help="benchmarks that print measured figures")
     bench_sub = bench.add_subparsers(dest="bench", required=True)

@@ -435,6 +435,41 @@ class OperatorsConfig(_Section):
     seed: int = 0
 
 
+class InspectorConfig(_Section):
+    """3D inspector (viser): arm, surface, task frame, forces and estimated normal, read-only.
+
+    viser serves its page and WebSocket itself with no hook for authentication, so the
+    inspector binds to loopback only, whatever the console binds to: remote experimenters
+    reach it through an SSH tunnel. Off by default with ``serve`` (``--inspector-port``).
+    """
+
+    enabled: bool = Field(False, description="start the inspector with the console")
+    host: Literal["127.0.0.1", "::1", "localhost"] = Field("127.0.0.1", description="loopback only")
+    port: int = Field(8001, ge=0, le=65535, description="0 = any free port; if busy, viser takes the next one")
+    rate_hz: float = Field(20.0, gt=0.0, le=60.0, description="scene updates per second")
+    force_scale_m_per_n: float = Field(0.01, gt=0.0, description="force arrow length per newton")
+    min_force_n: float = Field(0.05, ge=0.0, description="force arrows below this are hidden")
+    normal_length_m: float = Field(0.5, gt=0.0, description="normal arrows, long enough to clear the wrist")
+    frame_axes_length_m: float = Field(0.06, gt=0.0, description="task frame axes")
+    frame_axes_radius_m: float = Field(0.002, gt=0.0)
+    arrow_shaft_radius_m: float = Field(0.003, gt=0.0)
+    arrow_head_radius_m: float = Field(0.008, gt=0.0)
+    arrow_head_length_m: float = Field(0.015, gt=0.0)
+    surface_opacity: float = Field(0.6, gt=0.0, le=1.0, description="see-through: force arrows point into it")
+    link_rgb: tuple[int, int, int] = Field((236, 236, 234), description="Franka white")
+    dark_link_rgb: tuple[int, int, int] = Field((56, 56, 61), description="Franka dark grey")
+    dark_links: tuple[str, ...] = Field(("panda_link0", "panda_link7"), description="as in the camera view")
+    tool_rgb: tuple[int, int, int] = (89, 92, 102)
+    tip_rgb: tuple[int, int, int] = (242, 242, 224)
+    measured_rgb: tuple[int, int, int] = Field((220, 50, 47), description="measured contact force")
+    target_rgb: tuple[int, int, int] = Field((40, 180, 90), description="target force")
+    normal_rgb: tuple[int, int, int] = Field((240, 160, 20), description="estimated surface normal")
+    true_normal_rgb: tuple[int, int, int] = Field((120, 120, 200), description="analytic surface normal")
+    grid_size_m: float = Field(2.0, gt=0.0, description="floor grid at the table top")
+    grid_cell_m: float = Field(0.1, gt=0.0)
+    view_from_m: tuple[float, float, float] = Field((1.05, -0.75, 0.5), description="initial camera position")
+
+
 class Config(_Section):
     sim: SimConfig = SimConfig()
     surface: SurfaceConfig = SurfaceConfig()
@@ -451,6 +486,7 @@ class Config(_Section):
     tasks: TasksConfig = TasksConfig()
     joystick: JoystickConfig = JoystickConfig()
     operators: OperatorsConfig = OperatorsConfig()
+    inspector: InspectorConfig = InspectorConfig()
 
 
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:

@@ -41,6 +41,8 @@ function setConfig(cfg) {
   frameCanvas.width = cfg.camera.width;
   frameCanvas.height = cfg.camera.height;
   overlay.setConfig(cfg, new Camera(cfg.camera));
+  $("inspector-link").hidden = !cfg.inspector;
+  if (cfg.inspector) $("inspector-link").href = cfg.inspector.url;
   fitView();
 }
 
