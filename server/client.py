@@ -40,7 +40,7 @@ class ConsoleClient:
         return self.session.get("you", {}).get("role", "")
 
     async def send(self, **msg) -> None:
-        await self.ws.send(json.dumps({"v": PROTOCOL_VERSION, **msg}))
+        await self.ws.send(json.dumps({"version": PROTOCOL_VERSION, **msg}))
 
     async def take_control(self, timeout_s: float = 5.0) -> None:
         await self.send(type="control", action="take")

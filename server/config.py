@@ -115,6 +115,9 @@ class CameraConfig(_Section):
 class RenderConfig(_Section):
     fps: float = Field(30.0, gt=0.0, le=120.0)
     jpeg_quality: int = Field(80, ge=10, le=100)
+    msaa_samples: int = Field(
+        0, ge=0, le=16, description="off-screen multisampling; 4 triples the software-GL render time at 1280x720"
+    )
 
 
 class WorkspaceConfig(_Section):

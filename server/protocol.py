@@ -24,7 +24,7 @@ Deflection = Annotated[float, Field(ge=-1.0, le=1.0, allow_inf_nan=False)]
 
 class _Msg(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)
-    v: Literal[1] = PROTOCOL_VERSION
+    version: Literal[1] = PROTOCOL_VERSION
 
 
 class PointerMsg(_Msg):
@@ -123,36 +123,36 @@ def parse_client_message(raw: str | bytes, max_bytes: int) -> ClientMessage:
 
 def hello(client_id: str, config: dict) -> str:
     """server -> client, once on connect: the protocol version and the public config."""
-    return json.dumps({"type": "hello", "v": PROTOCOL_VERSION, "client_id": client_id, "config": config})
+    return json.dumps({"type": "hello", "version": PROTOCOL_VERSION, "client_id": client_id, "config": config})
 
 
 def error(code: str, message: str) -> str:
     """server -> client: a refused message; nothing was changed."""
-    return json.dumps({"type": "error", "v": PROTOCOL_VERSION, "code": code, "message": message})
+    return json.dumps({"type": "error", "version": PROTOCOL_VERSION, "code": code, "message": message})
 
 
 def pong(t_client_ms: float, t_server_s: float) -> str:
-    return json.dumps({"type": "pong", "v": PROTOCOL_VERSION, "t_client_ms": t_client_ms, "t_server_s": t_server_s})
+    return json.dumps({"type": "pong", "version": PROTOCOL_VERSION, "t_client_ms": t_client_ms, "t_server_s": t_server_s})
 
 
 def session(state: dict, you: str, role: str) -> str:
     """server -> client, on connect and whenever control changes hands."""
-    return json.dumps({"type": "session", "v": PROTOCOL_VERSION, "you": {"id": you, "role": role}, **state})
+    return json.dumps({"type": "session", "version": PROTOCOL_VERSION, "you": {"id": you, "role": role}, **state})
 
 
 def input_result(seq: int, accepted: bool, reason: str) -> str:
     """server -> client: sent only when an input did not move the reference (jump guard)."""
-    return json.dumps({"type": "input", "v": PROTOCOL_VERSION, "seq": seq, "accepted": accepted, "reason": reason})
+    return json.dumps({"type": "input", "version": PROTOCOL_VERSION, "seq": seq, "accepted": accepted, "reason": reason})
 
 
 def trial(live: dict | None) -> str:
     """server -> client, a few times a second while a trial runs and on every change of it."""
-    return json.dumps({"type": "trial", "v": PROTOCOL_VERSION, "trial": live})
+    return json.dumps({"type": "trial", "version": PROTOCOL_VERSION, "trial": live})
 
 
 def result(record: dict, file: str | None) -> str:
     """server -> client, once when a trial ends: its record, as saved to ``file``."""
-    return json.dumps({"type": "result", "v": PROTOCOL_VERSION, "result": record, "file": file})
+    return json.dumps({"type": "result", "version": PROTOCOL_VERSION, "result": record, "file": file})
 
 
 def frame_message(header: dict, jpeg: bytes) -> bytes:

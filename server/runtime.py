@@ -365,7 +365,7 @@ class Runtime:
             self._frame_seqs[self.frames_rendered] = state["seq"]
             while len(self._frame_seqs) > SNAPSHOT_RING:
                 self._frame_seqs.popitem(last=False)
-            header = {"type": "frame", "v": PROTOCOL_VERSION, "id": self.frames_rendered,
+            header = {"type": "frame", "version": PROTOCOL_VERSION, "id": self.frames_rendered,
                       "t": state["t"], "seq": state["seq"], "state": state}
             self.frames.publish_threadsafe(self.frames_rendered, frame_message(header, jpeg))
 

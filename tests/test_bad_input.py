@@ -114,7 +114,7 @@ def test_each_bad_kind_gets_an_error_and_changes_nothing(console):
                 await op.ws.send(raw)
                 await until(lambda: len(op.errors) > n_errors, f"an error for {name}")
                 err = op.errors[-1]
-                assert (err["type"], err["v"], err["code"]) == ("error", 1, code), f"{name}: {err}"
+                assert (err["type"], err["version"], err["code"]) == ("error", 1, code), f"{name}: {err}"
                 assert err["message"]
                 assert steering(await state_of(console)) == steering(before), name
                 await until(lambda: watcher.frames >= frames + 2, f"the watcher's frames after {name}")
@@ -168,7 +168,7 @@ def test_a_touch_farther_than_d_max_from_the_tool_does_not_move_it(console):
             await op.ws.send(pointer_text(u, v, seq, "down"))
             await until(lambda: any(t.get("type") == "input" for t in op.texts), "the input verdict")
             verdict = next(t for t in op.texts if t.get("type") == "input")
-            assert (verdict["seq"], verdict["accepted"], verdict["v"]) == (seq, False, 1)
+            assert (verdict["seq"], verdict["accepted"], verdict["version"]) == (seq, False, 1)
             assert "d_max" in verdict["reason"]
             assert (await state_of(console))["target"] == state["target"]
             # touching again nearby, still far, does not move it either

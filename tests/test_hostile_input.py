@@ -21,7 +21,7 @@ json_scalars = st.one_of(
 json_values = st.recursive(json_scalars, lambda inner: st.lists(inner, max_size=4) | st.dictionaries(text, inner, max_size=4), max_leaves=12)
 near_valid = st.fixed_dictionaries(
     {"type": st.sampled_from(["pointer", "ping", "heartbeat", "control", "estop", "rearm", "stick", "x", ""])},
-    optional={"v": json_values, "phase": json_values, "id": json_values, "u": json_values, "v_": json_values,
+    optional={"version": json_values, "v": json_values, "phase": json_values, "id": json_values, "u": json_values, "v_": json_values,
               "seq": json_values, "action": json_values, "to": json_values, "visible": json_values},
 )
 messages = st.one_of(

@@ -57,7 +57,7 @@ def test_pointer_optional_client_time_and_extreme_ids():
 
 def test_ping_is_accepted_with_and_without_the_version_field():
     assert isinstance(parse({"type": "ping", "t_client_ms": 5.0}), PingMsg)
-    assert parse({"type": "ping", "v": protocol.PROTOCOL_VERSION, "t_client_ms": 5}).t_client_ms == 5.0
+    assert parse({"type": "ping", "version": protocol.PROTOCOL_VERSION, "t_client_ms": 5}).t_client_ms == 5.0
 
 
 def test_a_message_exactly_at_the_size_bound_is_accepted():
@@ -141,7 +141,7 @@ def test_missing_and_extra_fields_are_refused():
 
 
 def test_a_different_protocol_version_is_refused():
-    assert refused({"type": "ping", "v": protocol.PROTOCOL_VERSION + 1, "t_client_ms": 0}) == "invalid_field"
+    assert refused({"type": "ping", "version": protocol.PROTOCOL_VERSION + 1, "t_client_ms": 0}) == "invalid_field"
 
 
 def test_the_reason_names_the_field():
@@ -190,14 +190,14 @@ def test_server_text_messages_carry_type_and_version():
         (protocol.input_result(3, False, "far"), "input"),
     ]:
         msg = json.loads(text)
-        assert msg["type"] == kind and msg["v"] == protocol.PROTOCOL_VERSION
+        assert msg["type"] == kind and msg["version"] == protocol.PROTOCOL_VERSION
     assert json.loads(protocol.error("too_large", "x"))["code"] == "too_large"
     assert json.loads(protocol.input_result(3, False, "far")) | {} == {
-        "type": "input", "v": 1, "seq": 3, "accepted": False, "reason": "far"}
+        "type": "input", "version": 1, "seq": 3, "accepted": False, "reason": "far"}
 
 
 def test_binary_frame_layout_round_trip():
-    header = {"type": "frame", "v": 1, "id": 5, "t": 1.25, "seq": 9, "state": {"ee": [0.4, 0.0, 0.03]}}
+    header = {"type": "frame", "version": 1, "id": 5, "t": 1.25, "seq": 9, "state": {"ee": [0.4, 0.0, 0.03]}}
     jpeg = b"\xff\xd8fake jpeg\xff\xd9"
     message = protocol.frame_message(header, jpeg)
     (n,) = struct.unpack(">I", message[:4])

@@ -54,7 +54,7 @@ def test_the_scan_finds_what_it_should():
 
 def test_the_doc_names_the_protocol_version():
     assert f"Version **{protocol.PROTOCOL_VERSION}**" in DOC
-    assert '"v": 1' in DOC and protocol.PROTOCOL_VERSION == 1
+    assert '"version": 1' in DOC and protocol.PROTOCOL_VERSION == 1
 
 
 @pytest.mark.parametrize("kind", sorted(client_types()))
@@ -81,7 +81,7 @@ def test_every_server_message_field_is_documented():
         for field in json.loads(text):
             assert mentioned(field), f"{field} of {json.loads(text)['type']} is not in docs/protocol.md"
     header, _ = protocol.split_frame(protocol.frame_message(
-        {"type": "frame", "v": 1, "id": 1, "t": 0.0, "seq": 0, "state": {}}, b""))
+        {"type": "frame", "version": 1, "id": 1, "t": 0.0, "seq": 0, "state": {}}, b""))
     for field in header:
         assert mentioned(field)
 

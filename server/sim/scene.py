@@ -75,6 +75,7 @@ def build_spec(cfg: Config) -> mujoco.MjSpec:
     spec.visual.global_.offwidth = max(cfg.camera.width, 640)
     spec.visual.global_.offheight = max(cfg.camera.height, 480)
     spec.visual.quality.shadowsize = 1024 if cfg.sim.light_shadows else 0
+    spec.visual.quality.offsamples = cfg.render.msaa_samples
 
     for geom in list(spec.geoms):  # the arm is visual only; the swab tip is what touches
         if geom.contype:  # the URDF's collision copy of the same STL

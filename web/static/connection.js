@@ -50,7 +50,7 @@ export class Connection {
 
   send(msg) {
     if (!this.open) return false;
-    this.ws.send(JSON.stringify({ v: PROTOCOL_VERSION, ...msg }));
+    this.ws.send(JSON.stringify({ version: PROTOCOL_VERSION, ...msg }));
     return true;
   }
 }
