@@ -105,6 +105,15 @@ def cmd_bench_control(args: argparse.Namespace) -> int:
     return run(args)
 
 
+def cmd_record_export(args: argparse.Namespace) -> int:
+    from .record import export_csv
+
+    written = export_csv(args.file, args.out)
+    for topic, path in written.items():
+        print(f"{topic:16s} -> {path}")
+    return 0 if written else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="touchteleop", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -172,6 +181,13 @@ def build_parser() -> argparse.ArgumentParser:
     common(check_task)
     check_task_arguments(check_task)
     check_task.set_defaults(func=cmd_check_task)
+
+    record = sub.add_parser("record", help="MCAP recordings of trials and sessions")
+    record_sub = record.add_subparsers(dest="record", required=True)
+    export = record_sub.add_parser("export", help="one CSV per series channel (time_s, then the fields)")
+    export.add_argument("file", help="a .mcap recording (also one cut short by a crash)")
+    export.add_argument("--out", help="directory for the CSV files (default: next to the recording)")
+    export.set_defaults(func=cmd_record_export)
     return parser
 
 

@@ -8,6 +8,7 @@ once per client and kind, never per message.
 from __future__ import annotations
 
 import asyncio
+import io
 import logging
 import random
 import re
@@ -25,6 +26,8 @@ from .config import Config
 from .link import DelayLine
 from .metrics import Metrics
 from .ratelimit import TokenBucket
+from .record import RecordError
+from .record.export import channel_rows, write_csv
 from .runtime import Runtime
 from .safety import SafetyMode
 from .session import Client, Session, SessionError
@@ -209,6 +212,45 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
             return JSONResponse({"error": "not_found"}, status_code=404)
         return trial_response(commands[command])
 
+    # ----- recordings -----------------------------------------------------------------------
+    def recording_file(name: str) -> Path | None:
+        path = (Path(cfg.record.dir) / name).resolve()
+        ok = path.parent == Path(cfg.record.dir).resolve() and path.suffix == ".mcap" and path.is_file()
+        return path if ok else None
+
+    @app.get("/api/recordings")
+    async def api_recordings() -> JSONResponse:
+        """Every recording in ``record.dir`` (name, size, whether it is being written) and the session's."""
+        return JSONResponse({"recordings": rt.recorder.recordings(), "session": rt.recorder.session,
+                             "dropped": rt.recorder.dropped})
+
+    @app.post("/api/record/{command}")
+    async def api_record(request: Request, command: str) -> JSONResponse:
+        """``start`` or ``stop`` recording the session to an MCAP file (trials are recorded anyway)."""
+        if request.state.access is not Access.FULL:
+            return JSONResponse({"error": "read_only", "message": "recording needs the access token"}, status_code=403)
+        commands = {"start": rt.recorder.start_session, "stop": rt.recorder.stop_session}
+        if command not in commands:
+            return JSONResponse({"error": "not_found"}, status_code=404)
+        try:
+            return JSONResponse({"ok": True, "name": commands[command]()})
+        except RecordError as exc:
+            return JSONResponse({"error": exc.code, "message": str(exc)}, status_code=409)
+
+    @app.get("/api/recordings/{name}/csv")
+    async def api_recording_csv(name: str, channel: str) -> Response:
+        """One series channel of a recording as CSV (``time_s`` = log time, then the message fields)."""
+        path = recording_file(name)
+        if path is None:
+            return JSONResponse({"error": "not_found"}, status_code=404)
+        try:
+            columns, rows = await asyncio.to_thread(channel_rows, path, channel)
+        except ValueError as exc:
+            return JSONResponse({"error": "bad_channel", "message": str(exc)}, status_code=400)
+        out = io.StringIO()
+        write_csv(columns, rows, out)
+        return Response(out.getvalue(), media_type="text/csv")
+
     async def pump_trials() -> None:
         """Broadcast the live trial a few times a second, and each result once (saving it)."""
         seen = 0
@@ -269,6 +311,7 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
         if not session.is_operator(conn.client.id):
             return  # control changed hands while the input was in flight
         result = rt.pointer(conn.client.id, msg)
+        rt.recorder.on_pointer(conn.client.id, msg, result)
         if result is not None and not result.accepted:
             conn.channel.send_text(protocol.input_result(msg.seq, False, result.reason))
 
@@ -279,6 +322,7 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
         conn, msg = item
         if session.is_operator(conn.client.id):
             rt.stick(conn.client.id, msg)
+            rt.recorder.on_stick(conn.client.id, msg)
 
     stick_line = DelayLine(cfg.link.input_delay_ms, cfg.link.input_jitter_ms, cfg.link.input_loss,
                            apply_stick, rng)

@@ -473,6 +473,27 @@ class InspectorConfig(_Section):
     view_from_m: tuple[float, float, float] = Field((1.05, -0.75, 0.5), description="initial camera position")
 
 
+class RecordConfig(_Section):
+    """MCAP recordings of trials and sessions (``touchteleop.record``).
+
+    A writer thread of its own takes small tuples from a bounded queue (the control loop
+    offers at most one per state snapshot, 200 Hz; a full queue drops and counts, it never
+    blocks), encodes JSON messages with Foxglove well-known schemas where one fits, and closes
+    a chunk and flushes the file every ``flush_period_s``, so a killed server loses at most
+    about that much and the file stays readable.
+    """
+
+    dir: str = Field("recordings", description="every recording is written here (one .mcap per trial or session)")
+    trials: bool = Field(True, description="record every trial automatically, one file each")
+    queue_size: int = Field(4096, ge=16, description="items the writer thread may lag behind; more are dropped")
+    chunk_size_bytes: int = Field(262144, ge=1024, description="a chunk closes when it grows past this")
+    flush_period_s: float = Field(0.5, gt=0.0, le=1.0, description="close the chunk and flush at least this often")
+    compression: Literal["none", "zstd", "lz4"] = Field(
+        "none", description="chunk compression (zstd, lz4 need the zstandard, lz4 packages); JPEG gains nothing"
+    )
+    image_every: int = Field(1, ge=0, description="record every Nth camera frame (0: no images)")
+
+
 class Config(_Section):
     sim: SimConfig = SimConfig()
     surface: SurfaceConfig = SurfaceConfig()
@@ -490,6 +511,7 @@ class Config(_Section):
     joystick: JoystickConfig = JoystickConfig()
     operators: OperatorsConfig = OperatorsConfig()
     inspector: InspectorConfig = InspectorConfig()
+    record: RecordConfig = RecordConfig()
 
 
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:

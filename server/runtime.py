@@ -31,7 +31,9 @@ from .control.model import ArmModel
 from .control.wrench import ToolCompensation
 from .mapping import InputMapper, MappedInput, ReferenceLimiter
 from .protocol import PROTOCOL_VERSION, PointerMsg, StickMsg, frame_message
+from .record import Recorder
 from .safety import SafetyMode, Supervisor
+from .sim.panda_urdf import ARM_JOINTS
 from .sim.renderer import SNAPSHOT_HEADER, render_main
 from .sim.robot import SimRobot
 from .stream import FrameHub
@@ -100,6 +102,7 @@ class Runtime:
         self.frames_rendered = 0
         self._frame_seqs: OrderedDict[int, int] = OrderedDict()  # frame id -> input seq it reflects
         self._frame_times: deque[float] = deque(maxlen=120)
+        self.recorder = Recorder(cfg.record, list(ARM_JOINTS), (cfg.camera.width, cfg.camera.height))
         self._publish_snapshot(self.robot.read(), tip0, tip0)
 
     # ----- lifecycle -------------------------------------------------------------------
@@ -120,6 +123,7 @@ class Runtime:
             self._render_proc.join(timeout=3)
             if self._render_proc.is_alive():
                 self._render_proc.kill()
+        self.recorder.close()
 
     # ----- input side (called from the web layer) ---------------------------------------
     def pointer(self, client_id: str, msg: PointerMsg) -> MappedInput | None:
@@ -315,6 +319,7 @@ class Runtime:
             self._snapshots[sid] = snap
             while len(self._snapshots) > SNAPSHOT_RING:
                 self._snapshots.popitem(last=False)
+        self.recorder.on_snapshot(snap, state.q_rad, state.dq_rad_s, out.tip_rot if out is not None else None)
         qpos = self.robot.qpos()
         with self._shared.get_lock():
             arr = np.frombuffer(self._shared.get_obj(), dtype=np.float64)
@@ -368,6 +373,7 @@ class Runtime:
             header = {"type": "frame", "version": PROTOCOL_VERSION, "id": self.frames_rendered,
                       "t": state["t"], "seq": state["seq"], "state": state}
             self.frames.publish_threadsafe(self.frames_rendered, frame_message(header, jpeg))
+            self.recorder.on_frame(self.frames_rendered, jpeg, state["t"])
 
 
 def _control_fields(out: ControlOutput | None) -> dict:

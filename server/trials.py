@@ -334,5 +334,6 @@ def run_headless(cfg: Config, task: str, mode: Mode, seed: int | None = None) ->
     while runtime.trials.active:
         runtime.supervisor.operator_seen(time.monotonic())  # the headless caller attends
         runtime.step(1)
+    runtime.recorder.close()  # finish the trial's recording before the caller may exit
     _, _, result = runtime.trials.poll(-1)
     return result | {"file": runtime.trials.last_file}
