@@ -10,6 +10,7 @@ import urllib.request
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import get_json, launch_server
 from mcap.exceptions import McapError
@@ -17,12 +18,45 @@ from mcap.reader import make_reader
 
 from touchteleop.client import connect
 from touchteleop.config import Config
-from touchteleop.record import CHANNELS, export_csv, iter_messages
-from touchteleop.runtime import SNAPSHOT_EVERY_STEPS
+from touchteleop.config import load_config
+from touchteleop.record import CHANNELS, Recorder, export_csv, iter_messages
+from touchteleop.record.recorder import quaternion_xyzw
+from touchteleop.runtime import SNAPSHOT_EVERY_STEPS, Runtime
 
 SNAPSHOT_PERIOD_S = SNAPSHOT_EVERY_STEPS * Config().sim.timestep_s
 DRIVE_S = 2.0
 POINTER_HZ = 30.0
+
+
+def test_quaternion_rebuilds_the_rotation():
+    rng = np.random.default_rng(0)
+    for m in [np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0]),
+              *(np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in range(200))]:
+        m = m * np.sign(np.linalg.det(m))
+        x, y, z, w = quaternion_xyzw(m)
+        rebuilt = np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        assert np.allclose(rebuilt, m, atol=1e-5)
+
+
+def test_a_full_queue_drops_and_counts_without_blocking(tmp_path):
+    cfg = load_config(None, [f"record.dir={tmp_path}", "record.queue_size=16"])
+    rt = Runtime(cfg)
+    snap, q = rt.state(), np.zeros(7)
+    recorder = Recorder(cfg.record, [f"j{i}" for i in range(7)], (cfg.camera.width, cfg.camera.height))
+    name = recorder.start_session()
+    burst = 5000
+    t0 = time.perf_counter()
+    for _ in range(burst):
+        recorder.on_snapshot(snap, q, q, None)
+    per_call_s = (time.perf_counter() - t0) / burst
+    recorder.stop_session()
+    recorder.close()
+    assert recorder.dropped > 0 and per_call_s < 1e-4
+    counts = Counter(topic for topic, _, _ in iter_messages(tmp_path / name))
+    assert counts["/joint_state"] == burst - recorder.dropped
 
 
 def post(server, path: str, body: dict | None = None) -> dict:

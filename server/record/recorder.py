@@ -222,7 +222,15 @@ class Recorder:
     def _handle(self, item: tuple, files: dict[str, _File], last: dict[str, Any]) -> None:
         kind, t_ns = item[0], item[1]
         if kind == "open":
-            f = self._create(item[2])
+            try:
+                f = self._create(item[2])
+            except OSError as exc:
+                log.error("cannot record to %s: %s", self.dir / item[2], exc)
+                with self._lock:
+                    self._open.discard(item[2])
+                    if self._session == item[2]:
+                        self._session = None
+                return
             files[f.name] = f
             state = ", ".join(f"{k}={last[k]}" for k in EVENT_FIELDS if k in last)
             self._emit([f], "/events", t_ns, self._event(t_ns, "record", f"recording {f.name} ({state})", None, None))
