@@ -32,6 +32,7 @@ from .runtime import Runtime
 from .safety import SafetyMode
 from .session import Client, Session, SessionError
 from .stream import ClientChannel
+from .study.api import router as study_router
 from .trials import TrialError
 
 log = logging.getLogger("touchteleop.app")
@@ -98,6 +99,7 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
 
     app = FastAPI(title="touchteleop", lifespan=lifespan)
     app.state.runtime = rt
+    app.include_router(study_router)
 
     def access_of(request: Request | WebSocket) -> Access:
         return policy.check(policy.presented(request.headers, request.cookies, request.query_params))

@@ -438,6 +438,109 @@ class OperatorsConfig(_Section):
     seed: int = 0
 
 
+class StudyCalibration(_Section):
+    """Mean figures of one condition and task, measured on real headless trials (``check task``)."""
+
+    condition: Literal["C1", "C2", "C3"]
+    task: str
+    completion_s: float = Field(gt=0.0)
+    coverage_pct: float = Field(ge=0.0, le=100.0)
+    excess_pct: float = Field(ge=0.0)
+    path_rms_mm: float | None = Field(None, ge=0.0)
+    force_rms_err_n: float | None = Field(None, ge=0.0)
+
+
+class SyntheticSignal(_Section):
+    """How ``study simulate`` draws one physiological feature: a mean per condition (C1, C2, C3)."""
+
+    feature: str
+    means: tuple[float, float, float]
+    participant_sd: float = Field(ge=0.0, description="spread of a participant's own baseline")
+    condition_sd: float = Field(ge=0.0, description="spread of a participant's mean in one condition")
+    noise_sd: float = Field(ge=0.0, description="spread of one window about that mean")
+
+
+class StudySimulateConfig(_Section):
+    """Demo data (``touchteleop study simulate``): every value it writes is flagged synthetic.
+
+    ``--fast`` draws trial metrics around ``calibration`` (scripted-operator trials run with
+    ``touchteleop check task`` on the default configuration, 2-core machine, commit 623f124):
+    a participant's completion times scale by a log-normal skill factor, each trial adds
+    relative noise; C3 is a playback, so it only gets ``autonomous_cv``. TLX answers and
+    physiological windows are synthetic in every mode; nobody answered them.
+    """
+
+    participants: int = Field(20, ge=1)
+    seed: int = 0
+    skill_log_sd: float = Field(0.25, ge=0.0, description="log-normal spread of a participant's speed")
+    completion_cv: float = Field(0.2, ge=0.0, description="per-trial relative noise of completion time")
+    autonomous_cv: float = Field(0.01, ge=0.0, description="per-trial relative noise of a C3 playback")
+    coverage_sd_pct: float = Field(2.0, ge=0.0, description="per-trial noise of coverage (manual conditions)")
+    excess_sd_pct: float = Field(2.0, ge=0.0, description="per-trial noise of excess (manual conditions)")
+    calibration: tuple[StudyCalibration, ...] = (
+        StudyCalibration(condition="C1", task="sinusoid", completion_s=36.4, coverage_pct=98.7, excess_pct=2.7,
+                         path_rms_mm=2.28, force_rms_err_n=0.047),
+        StudyCalibration(condition="C2", task="sinusoid", completion_s=31.3, coverage_pct=97.6, excess_pct=5.8,
+                         path_rms_mm=4.29, force_rms_err_n=0.163),
+        StudyCalibration(condition="C3", task="sinusoid", completion_s=61.7, coverage_pct=99.7, excess_pct=0.2,
+                         path_rms_mm=0.21, force_rms_err_n=0.043),
+        StudyCalibration(condition="C1", task="rectangle", completion_s=48.1, coverage_pct=100.0, excess_pct=36.3,
+                         force_rms_err_n=0.042),
+        StudyCalibration(condition="C2", task="rectangle", completion_s=40.2, coverage_pct=100.0, excess_pct=39.7,
+                         force_rms_err_n=0.302),
+        StudyCalibration(condition="C3", task="rectangle", completion_s=47.4, coverage_pct=100.0, excess_pct=35.5,
+                         force_rms_err_n=0.087),
+    )
+    tlx_means: tuple[float, float, float] = Field(
+        (60.0, 42.0, 22.0), description="synthetic raw TLX per condition (C1, C2, C3), 0-100"
+    )
+    tlx_participant_sd: float = Field(10.0, ge=0.0, description="a participant's offset on every subscale")
+    tlx_condition_sd: float = Field(8.0, ge=0.0, description="a participant's offset in one condition")
+    tlx_item_sd: float = Field(10.0, ge=0.0, description="one subscale answer about that level")
+    signal_windows: int = Field(6, ge=1, description="feature windows per participant and condition")
+    signal_window_s: float = Field(30.0, gt=0.0, description="length of one feature window")
+    signals: tuple[SyntheticSignal, ...] = (
+        SyntheticSignal(feature="gsr_peak_rate", means=(6.0, 4.5, 3.0), participant_sd=1.5,
+                        condition_sd=1.0, noise_sd=1.5),
+        SyntheticSignal(feature="blink_rate", means=(11.0, 14.0, 17.0), participant_sd=3.0,
+                        condition_sd=2.5, noise_sd=3.0),
+        SyntheticSignal(feature="nose_temp", means=(33.9, 34.2, 34.4), participant_sd=0.6,
+                        condition_sd=0.3, noise_sd=0.3),
+        SyntheticSignal(feature="periorbital_temp", means=(35.3, 35.1, 35.0), participant_sd=0.4,
+                        condition_sd=0.2, noise_sd=0.2),
+        SyntheticSignal(feature="forehead_temp", means=(34.6, 34.5, 34.45), participant_sd=0.4,
+                        condition_sd=0.2, noise_sd=0.2),
+    )
+
+
+class StudyConfig(_Section):
+    """User study: design, NASA-TLX, physiological features, cognitive-load index, report.
+
+    ``load_index_weights`` is a convention of this project, not a validated instrument: each
+    feature is z-normalised within its participant (all of that participant's windows) and
+    the index is the weighted sum of those z-scores, averaged per condition. The signs say
+    which way a feature moves with load, after the paper and the literature it cites: phasic
+    GSR peaks rise with arousal (+), blinks are suppressed under visual load (-), the nose
+    tip cools under mental stress (-), periorbital and forehead skin warm (+). The weights'
+    magnitudes sum to 1, so the index is in z units.
+    """
+
+    db: str = Field("study.db", description="SQLite database of the study")
+    conditions: tuple[str, ...] = Field(("C1", "C2", "C3"), description="joystick, touch, autonomous")
+    tasks: tuple[str, ...] = Field(("sinusoid", "rectangle"), description="the tasks each condition runs")
+    design: Literal["williams", "random"] = Field("williams", description="balanced Latin square or shuffled")
+    seed: int = Field(0, description="the random design's seed, stored with each plan")
+    tlx_step: int = Field(5, ge=1, le=20, description="subscale resolution on the 0-100 form")
+    load_index_weights: dict[str, float] = Field(
+        default_factory=lambda: {"gsr_peak_rate": 0.3, "blink_rate": -0.3, "nose_temp": -0.2,
+                                 "periorbital_temp": 0.1, "forehead_temp": 0.1},
+        description="signed weights of the z-scored features (see above)",
+    )
+    completion_threshold_s: float = Field(180.0, gt=0.0, description="the ECDF's mark: share finished by then")
+    plot_dpi: int = Field(120, ge=50, le=600)
+    simulate: StudySimulateConfig = StudySimulateConfig()
+
+
 class InspectorConfig(_Section):
     """3D inspector (viser): arm, surface, task frame, forces and estimated normal, read-only.
 
@@ -510,6 +613,7 @@ class Config(_Section):
     tasks: TasksConfig = TasksConfig()
     joystick: JoystickConfig = JoystickConfig()
     operators: OperatorsConfig = OperatorsConfig()
+    study: StudyConfig = StudyConfig()
     inspector: InspectorConfig = InspectorConfig()
     record: RecordConfig = RecordConfig()
 

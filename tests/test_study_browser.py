@@ -1,0 +1,85 @@
+"""Study mode in headless Chromium: the experimenter page enrols, the NASA-TLX form stores what was entered."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import urllib.error
+import urllib.request
+
+import pytest
+from browser import CHROMIUM_ARGS, chromium_path
+from conftest import get_json, launch_server
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+
+ENTERED = {"mental": 85, "physical": 15, "temporal": 60, "performance": 30, "effort": 70, "frustration": 45}
+
+
+def post_json(url: str, body: dict, token: str | None) -> tuple[int, dict]:
+    headers = {"Content-Type": "application/json"} | ({"Authorization": f"Bearer {token}"} if token else {})
+    req = urllib.request.Request(url, data=json.dumps(body).encode(), headers=headers, method="POST")
+    try:
+        with urllib.request.urlopen(req, timeout=5) as r:
+            return r.status, json.loads(r.read())
+    except urllib.error.HTTPError as exc:
+        return exc.code, json.loads(exc.read() or b"{}")
+
+
+def test_tlx_form_stores_what_was_entered(tmp_path) -> None:
+    db = tmp_path / "study.db"
+    with (
+        launch_server(
+            f"study.db={db}", f"tasks.results_dir={tmp_path / 'results'}", wait_frames=False
+        ) as console,
+        playwright_api.sync_playwright() as p,
+    ):
+        assert post_json(console.url + "/api/study/participants", {"participant_id": "x"}, None)[0] == 401
+        browser = p.chromium.launch(executable_path=chromium_path(), headless=True, args=CHROMIUM_ARGS)
+        page = browser.new_context().new_page()
+        page.goto(console.page_url)  # the token goes into the cookie
+        page.goto(console.url + "/static/study.html")
+        page.get_by_test_id("enrol-id").fill("P-017")
+        page.get_by_test_id("enrol").click()
+        page.wait_for_function("document.querySelectorAll('#plan tr').length === 6", timeout=10000)
+        page.get_by_test_id("note").fill("high-load event")
+        page.get_by_test_id("annotate").click()
+        page.wait_for_function(
+            "document.querySelector('#notes').textContent.includes('high-load event')", timeout=10000
+        )
+        overview = get_json(console.url + "/api/study", token=console.token)
+        session = overview["sessions"][0]
+        assert session["participant_id"] == "P-017" and session["steps"] == 6
+        condition = get_json(f"{console.url}/api/study/sessions/{session['id']}", token=console.token)[
+            "progress"
+        ][0]["condition"]
+
+        page.goto(f"{console.url}/static/tlx.html?session={session['id']}&condition={condition}")
+        page.wait_for_selector("[data-testid=tlx-frustration]")
+        for name, value in ENTERED.items():
+            page.get_by_test_id(f"tlx-{name}").fill(str(value))
+        page.get_by_test_id("tlx-submit").click()
+        status = page.get_by_test_id("tlx-status")
+        status.filter(has_text="Saved").wait_for(timeout=10000)
+        raw = sum(ENTERED.values()) / 6
+        assert f"{raw:.1f}" in status.text_content()
+        browser.close()
+
+        detail = get_json(f"{console.url}/api/study/sessions/{session['id']}", token=console.token)
+        assert [a["text"] for a in detail["annotations"]] == ["high-load event"]
+        (row,) = detail["tlx"]
+        assert row["condition"] == condition and {k: row[k] for k in ENTERED} == ENTERED
+        assert row["raw"] == pytest.approx(raw) and row["weighted"] is None and not row["synthetic"]
+        bad = dict(ENTERED, mental=140)
+        code, _ = post_json(
+            f"{console.url}/api/study/sessions/{session['id']}/tlx",
+            {"condition": condition, "scores": bad},
+            console.token,
+        )
+        assert code == 422
+
+    conn = sqlite3.connect(db)
+    stored = conn.execute(
+        "SELECT mental, physical, temporal, performance, effort, frustration, raw FROM tlx"
+    ).fetchall()
+    assert stored == [(*map(float, ENTERED.values()), pytest.approx(raw))]
