@@ -126,6 +126,12 @@ def cmd_study_simulate(args: argparse.Namespace) -> int:
     return run(args, _config(args))
 
 
+def cmd_study_import(args: argparse.Namespace) -> int:
+    from .study.signals import run
+
+    return run(args, _config(args))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="touchteleop", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -196,17 +202,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     study = sub.add_parser("study", help="user study: demo data and the paper's analysis")
     study_sub = study.add_subparsers(dest="study", required=True)
-    from .study.report import add_arguments as study_report_arguments
-    from .study.simulate import add_arguments as study_simulate_arguments
+    from .study.cli import add_import_arguments, add_report_arguments, add_simulate_arguments
 
     study_report = study_sub.add_parser("report", help="statistics, plots and a Markdown report of a study DB")
     common(study_report)
-    study_report_arguments(study_report)
+    add_report_arguments(study_report)
     study_report.set_defaults(func=cmd_study_report)
     study_simulate = study_sub.add_parser("simulate", help="fill a study DB with scripted (or --fast sampled) runs")
     common(study_simulate)
-    study_simulate_arguments(study_simulate)
+    add_simulate_arguments(study_simulate)
     study_simulate.set_defaults(func=cmd_study_simulate)
+    study_import = study_sub.add_parser("import", help="import physiological features (CSV) into a study DB")
+    common(study_import)
+    add_import_arguments(study_import)
+    study_import.set_defaults(func=cmd_study_import)
 
     record = sub.add_parser("record", help="MCAP recordings of trials and sessions")
     record_sub = record.add_subparsers(dest="record", required=True)

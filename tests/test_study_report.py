@@ -168,3 +168,28 @@ def test_simulate_fast_makes_a_database_the_report_accepts(tmp_path, capsys) -> 
     assert res["anova"]["tlx"]["df2"] == 22 and res["anova"]["cli"]["n"] == 12
     assert "Synthetic data" in (out / "report.md").read_text()
     assert "report:" in capsys.readouterr().out
+
+
+def test_import_signals_from_csv(tmp_path, capsys) -> None:
+    db = tmp_path / "s.db"
+    with StudyDB(db) as store:
+        store.add_participant("P1")
+    csv_path = tmp_path / "features.csv"
+    csv_path.write_text(
+        "participant,condition,time,gsr_peak_rate,blink_rate,pupil\nP1,C1,0,6.5,11,3.1\nP1,C2,30,4.0,,3.0\n"
+    )
+    assert main(["study", "import", str(db), str(csv_path)]) == 0
+    assert "not in the load index" in capsys.readouterr().out  # pupil is stored but carries no weight
+    with StudyDB(db) as store:
+        assert sorted(store.signals()) == sorted(
+            [
+                ("P1", "C1", 0.0, "gsr_peak_rate", 6.5),
+                ("P1", "C1", 0.0, "blink_rate", 11.0),
+                ("P1", "C1", 0.0, "pupil", 3.1),
+                ("P1", "C2", 30.0, "gsr_peak_rate", 4.0),
+                ("P1", "C2", 30.0, "pupil", 3.0),
+            ]
+        )
+    csv_path.write_text("participant,condition,time,blink_rate\nP9,C1,0,10\n")
+    assert main(["study", "import", str(db), str(csv_path)]) == 2
+    assert "unknown participant" in capsys.readouterr().err

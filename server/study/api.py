@@ -8,6 +8,7 @@ condition. The database is ``study.db`` of the app's config, opened at the first
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, HTTPException, Request
@@ -44,7 +45,19 @@ class AnnotationIn(BaseModel):
 
 class TrialLink(BaseModel):
     position: int = Field(ge=0)
-    recording: str = Field("", max_length=1000, description="the trial's MCAP file, if one was written")
+    recording: str = Field("", max_length=1000, description="the trial's MCAP file; empty = look it up")
+
+
+def trial_recording(runtime, task: str, condition: str) -> str:
+    """The newest MCAP file of the runtime's last trial (the recorder names it by task, condition, id), or ''."""
+    live = runtime.trials.describe()["trial"]
+    if live is None:
+        return ""
+    suffix = f"_{task}_{condition}_trial{live['id']}.mcap"
+    for rec in runtime.recorder.recordings():  # newest first
+        if rec["name"].endswith(suffix):
+            return str(Path(runtime.cfg.record.dir) / rec["name"])
+    return ""
 
 
 def study_db(request: Request) -> StudyDB:
@@ -140,7 +153,8 @@ def link_trial(session_id: int, body: TrialLink, request: Request, db: DB) -> di
     plan = db.plan(session_id)
     if body.position >= len(plan):
         raise HTTPException(422, f"the plan has {len(plan)} steps")
-    trials = request.app.state.runtime.trials
+    runtime = request.app.state.runtime
+    trials = runtime.trials
     result = trials.last_result
     if result is None:
         raise HTTPException(409, "no trial has ended yet")
@@ -159,6 +173,6 @@ def link_trial(session_id: int, body: TrialLink, request: Request, db: DB) -> di
         result["metrics"],
         position=body.position,
         result_file=trials.last_file or "",
-        recording=body.recording,
+        recording=body.recording or trial_recording(runtime, task, condition),
     )
     return {"trial_id": trial_id, "progress": db.progress(session_id)}

@@ -378,11 +378,6 @@ def write_report(db_path: str | Path, out_dir: str | Path, study: StudyConfig) -
     return public
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("db", help="study database (SQLite)")
-    p.add_argument("--out", default="study_report", help="output directory (default study_report)")
-
-
 def run(args: argparse.Namespace, cfg: Config) -> int:
     if not Path(args.db).is_file():
         raise ValueError(f"no study database at {args.db}")

@@ -17,12 +17,14 @@ to keep their total magnitude.
 
 from __future__ import annotations
 
+import argparse
 import csv
 from collections.abc import Mapping
 from pathlib import Path
 
 import pandas as pd
 
+from ..config import Config
 from .db import StudyDB
 
 ID_COLUMNS = ("participant", "condition", "time")
@@ -92,3 +94,15 @@ def load_index(long: pd.DataFrame, weights: Mapping[str, float]) -> pd.DataFrame
 def frame(db: StudyDB) -> pd.DataFrame:
     """The stored signals as a long DataFrame."""
     return pd.DataFrame(db.signals(), columns=["participant", "condition", "t_s", "feature", "value"])
+
+
+def run(args: argparse.Namespace, cfg: Config) -> int:
+    if not Path(args.db).is_file():
+        raise ValueError(f"no study database at {args.db}")
+    with StudyDB(args.db) as db:
+        n = import_csv(db, args.csv)
+    unweighted = sorted({r[3] for r in read_csv(args.csv)} - set(cfg.study.load_index_weights))
+    print(f"{args.db}: {n} feature values from {args.csv}")
+    if unweighted:
+        print(f"  not in the load index (study.load_index_weights): {', '.join(unweighted)}")
+    return 0

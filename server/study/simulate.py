@@ -139,17 +139,6 @@ def simulate(cfg: Config, db_path: str | Path, participants: int, seed: int, fas
     return written
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--participants", type=int, help="how many (default study.simulate.participants)")
-    p.add_argument("--db", help="database file (default study.db)")
-    p.add_argument("--seed", type=int, help="seed of the synthetic draws (default study.simulate.seed)")
-    p.add_argument(
-        "--fast",
-        action="store_true",
-        help="draw trial metrics from the calibrated model instead of running trials (flagged synthetic)",
-    )
-
-
 def run(args: argparse.Namespace, cfg: Config) -> int:
     sim = cfg.study.simulate
     participants = sim.participants if args.participants is None else args.participants
