@@ -124,7 +124,7 @@ def test_session_and_trial_round_trip(tmp_path):
     sim_span_s = joint[-1]["t_sim_s"] - joint[0]["t_sim_s"]
     assert len(joint) == pytest.approx(sim_span_s / SNAPSHOT_PERIOD_S + 1, rel=0.02)  # every snapshot, none dropped
     wall = [t for topic, t, _ in messages if topic == "/joint_state"]
-    assert len(joint) / ((wall[-1] - wall[0]) / 1e9) > 0.5 / SNAPSHOT_PERIOD_S  # 200 Hz, give or take the RTF
+    assert (wall[-1] - wall[0]) / 1e9 > DRIVE_S  # the whole session (its rate in wall time follows the RTF)
     for topic in ("/tool/pose", "/tool/wrench", "/state"):
         assert counts[topic] == counts["/joint_state"]
     assert len(joint[0]["position"]) == len(joint[0]["velocity"]) == len(joint[0]["effort"]) == 7
