@@ -9,6 +9,7 @@ import socket
 import ssl
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
 from collections.abc import Iterator
@@ -64,13 +65,16 @@ def launch_server(*overrides: str, wait_frames: bool = True, timeout_s: float = 
            "--token", TEST_TOKEN]
     for item in overrides:
         cmd += ["--set", item]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    # The log goes to a file: an undrained pipe fills up and blocks the server on its next log line.
+    log = tempfile.TemporaryFile("w+")
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
     handle = ServerHandle(proc, port, TEST_TOKEN, scheme)
     try:
         deadline = time.monotonic() + timeout_s
         while True:
             if proc.poll() is not None:
-                raise RuntimeError(f"server exited early:\n{proc.stdout.read()}")
+                log.seek(0)
+                raise RuntimeError(f"server exited early:\n{log.read()}")
             try:
                 health = get_json(handle.url + "/healthz", timeout=1.0)
                 if not wait_frames or health.get("frames", 0) > 0:
@@ -88,6 +92,7 @@ def launch_server(*overrides: str, wait_frames: bool = True, timeout_s: float = 
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+        log.close()
 
 
 @pytest.fixture(scope="session")
