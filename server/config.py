@@ -587,7 +587,10 @@ class RecordConfig(_Section):
     """
 
     dir: str = Field("recordings", description="every recording is written here (one .mcap per trial or session)")
-    trials: bool = Field(True, description="record every trial automatically, one file each")
+    trials: bool = Field(True, description="record every trial of the console automatically, one file each")
+    headless_trials: bool = Field(
+        False, description="also record headless trials (check task, study simulate): about 0.3 MB per sim second"
+    )
     queue_size: int = Field(4096, ge=16, description="items the writer thread may lag behind; more are dropped")
     chunk_size_bytes: int = Field(262144, ge=1024, description="a chunk closes when it grows past this")
     flush_period_s: float = Field(0.5, gt=0.0, le=1.0, description="close the chunk and flush at least this often")

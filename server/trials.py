@@ -329,6 +329,7 @@ def run_headless(cfg: Config, task: str, mode: Mode, seed: int | None = None) ->
     from .runtime import Runtime
 
     runtime = Runtime(cfg)
+    runtime.recorder.record_trials = cfg.record.headless_trials
     wait_for_contact(runtime, cfg.tasks.contact_wait_s)
     runtime.trials.start(task, mode, runtime.tip_xy_m, driver="scripted", seed=seed)
     while runtime.trials.active:

@@ -41,7 +41,7 @@ def test_quaternion_rebuilds_the_rotation():
         assert np.allclose(rebuilt, m, atol=1e-5)
 
 
-def test_a_full_queue_drops_and_counts_without_blocking(tmp_path):
+def test_a_full_queue_drops_and_counts_without_blocking_and_notes_get_through(tmp_path):
     cfg = load_config(None, [f"record.dir={tmp_path}", "record.queue_size=16"])
     rt = Runtime(cfg)
     snap, q = rt.state(), np.zeros(7)
@@ -52,11 +52,15 @@ def test_a_full_queue_drops_and_counts_without_blocking(tmp_path):
     for _ in range(burst):
         recorder.on_snapshot(snap, q, q, None)
     per_call_s = (time.perf_counter() - t0) / burst
+    assert recorder.annotate("high-load event")
     recorder.stop_session()
     recorder.close()
     assert recorder.dropped > 0 and per_call_s < 1e-4
-    counts = Counter(topic for topic, _, _ in iter_messages(tmp_path / name))
-    assert counts["/joint_state"] == burst - recorder.dropped
+    messages = list(iter_messages(tmp_path / name))
+    assert Counter(topic for topic, _, _ in messages)["/joint_state"] == burst - recorder.dropped
+    notes = [m for topic, _, m in messages if topic == "/events" and m["kind"] == "annotation"]
+    assert [(n["message"], n["after"]) for n in notes] == [("high-load event", "experimenter")]
+    assert not recorder.annotate("nothing open")
 
 
 def post(server, path: str, body: dict | None = None) -> dict:

@@ -88,6 +88,7 @@ class Recorder:
                  camera_frame: str = "camera") -> None:
         self.cfg = cfg
         self.pixels = image_size_px
+        self.record_trials = cfg.trials
         self.dir = Path(cfg.dir)
         self.joint_names = joint_names
         self.camera_frame = camera_frame
@@ -111,7 +112,7 @@ class Recorder:
     def on_snapshot(self, snap: dict, q_rad: np.ndarray, dq_rad_s: np.ndarray, tip_rot: np.ndarray | None) -> None:
         """A state snapshot (200 Hz): opens and closes a trial's file as its trial starts and ends."""
         trial = snap.get("trial")
-        if self.cfg.trials and trial is not None:
+        if self.record_trials and trial is not None:
             ended = trial["status"] in ENDED
             if trial["id"] != self._trial_id and not ended:
                 self._trial_id = trial["id"]
@@ -142,6 +143,14 @@ class Recorder:
             self._offer(("stick", time.time_ns(), client_id, msg))
 
     # ----- commands (web layer) -------------------------------------------------------------
+    def annotate(self, text: str, source: str = "experimenter") -> bool:
+        """A timestamped note (e.g. "high-load event") into every open recording's ``/events``;
+        False if nothing is being recorded. Never dropped: notes are rare."""
+        if not self._open:
+            return False
+        self._queue.put(("note", time.time_ns(), text, source))
+        return True
+
     @property
     def session(self) -> str | None:
         """The file name of the requested recording in progress, if any."""
@@ -249,6 +258,10 @@ class Recorder:
                 "data": base64.b64encode(jpeg).decode(), "t_sim_s": t_sim_s, "frame": frame_id})
         elif kind == "pointer":
             self._pointer(list(files.values()), t_ns, *item[2:])
+        elif kind == "note":
+            _, _, text, source = item
+            self._emit(files.values(), "/events", t_ns, self._event(t_ns, "annotation", text, None, source,
+                                                                    last.get("t_sim_s")))
         elif kind == "stick":
             _, _, client_id, msg = item
             self._emit(files.values(), "/input/raw", t_ns, {
@@ -316,6 +329,7 @@ class Recorder:
                 emit(files, "/events", t_ns, self._event(t_ns, key, f"{key}: {last[key]} -> {snap[key]}",
                                                          last[key], snap[key], t_sim, level))
             last[key] = snap[key]
+        last["t_sim_s"] = t_sim
         trial = snap.get("trial")
         if trial is not None and trial is not last.get("trial"):
             emit(files, "/trial/metrics", t_ns, {"timestamp": stamp, "t_sim_s": t_sim, **trial})
