@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -193,3 +194,49 @@ def test_import_signals_from_csv(tmp_path, capsys) -> None:
     csv_path.write_text("participant,condition,time,blink_rate\nP9,C1,0,10\n")
     assert main(["study", "import", str(db), str(csv_path)]) == 2
     assert "unknown participant" in capsys.readouterr().err
+
+
+def test_simulate_runs_real_headless_trials_and_links_their_records(tmp_path) -> None:
+    """Without --fast every step is a scripted trial on the controller and simulator (a 60 mm stroke here)."""
+    short = {
+        "name": "short",
+        "kind": "path",
+        "speed_m_s": 0.03,
+        "path": {"type": "polyline", "points_m": [[-0.03, 0.0], [0.03, 0.0]]},
+    }
+    (tmp_path / "tasks.json").write_text(json.dumps({"tasks": [short]}))
+    db = tmp_path / "real.db"
+    sets = [
+        f"tasks.file={tmp_path / 'tasks.json'}",
+        'study.tasks=["short"]',
+        f"tasks.results_dir={tmp_path / 'res'}",
+        f"record.dir={tmp_path / 'rec'}",
+    ]
+    assert (
+        main(
+            [
+                "study",
+                "simulate",
+                "--participants",
+                "1",
+                "--db",
+                str(db),
+                *itertools.chain.from_iterable(("--set", s) for s in sets),
+            ]
+        )
+        == 0
+    )
+    with StudyDB(db) as store:
+        rows = store.conn.execute(
+            "SELECT condition, finished, metrics, result_file, recording, synthetic"
+            " FROM trials ORDER BY position"
+        ).fetchall()
+    assert sorted(r[0] for r in rows) == ["C1", "C2", "C3"]
+    for condition, finished, metrics, result_file, recording, synthetic in rows:
+        record = json.loads(Path(result_file).read_text())
+        assert finished and not synthetic and record["condition"] == condition
+        assert json.loads(metrics) == record["metrics"] | {"source": "scripted"}
+        made = sorted(
+            (tmp_path / "rec").glob(f"*_short_{condition}_trial*.mcap")
+        )  # when headless trials record
+        assert recording == (str(made[-1]) if made else "")

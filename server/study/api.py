@@ -8,13 +8,13 @@ condition. The database is ``study.db`` of the app's config, opened at the first
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, HTTPException, Request
 from pydantic import BaseModel, Field
 
 from ..access import Access
+from . import recordings
 from .db import StudyDB
 from .design import plan_order
 from .tlx import PAIRS, SUBSCALES, TlxAnswer, TlxError, weights_from_choices
@@ -49,15 +49,12 @@ class TrialLink(BaseModel):
 
 
 def trial_recording(runtime, task: str, condition: str) -> str:
-    """The newest MCAP file of the runtime's last trial (the recorder names it by task, condition, id), or ''."""
+    """The MCAP file of the runtime's last trial, or '' (none written, or recording off)."""
     live = runtime.trials.describe()["trial"]
     if live is None:
         return ""
-    suffix = f"_{task}_{condition}_trial{live['id']}.mcap"
-    for rec in runtime.recorder.recordings():  # newest first
-        if rec["name"].endswith(suffix):
-            return str(Path(runtime.cfg.record.dir) / rec["name"])
-    return ""
+    names = [r["name"] for r in runtime.recorder.recordings()]  # newest first
+    return recordings.pick(names, runtime.cfg.record.dir, task, condition, live["id"])
 
 
 def study_db(request: Request) -> StudyDB:

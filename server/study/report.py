@@ -306,7 +306,7 @@ def markdown(res: dict, plots: list[str]) -> str:
     for key, label in (("tlx", "raw NASA-TLX"), ("cli", "cognitive-load index (z)")):
         a = res["anova"].get(key)
         if a is None:
-            lines += [f"{label}: no complete data.", ""]
+            lines += [f"{label}: fewer than two participants with every condition.", ""]
             continue
         lines += [
             (
@@ -353,6 +353,7 @@ def write_report(db_path: str | Path, out_dir: str | Path, study: StudyConfig) -
     out.mkdir(parents=True, exist_ok=True)
     with StudyDB(db_path) as db, tqdm(total=8, desc="report", unit="step") as bar:
         res = analyse(db, study, bar)
+        bar.set_description("plots")
         plots = ["ecdf_completion.png"]
         plot_ecdf(
             res["_totals"].reindex(columns=list(study.conditions)),
@@ -371,6 +372,7 @@ def write_report(db_path: str | Path, out_dir: str | Path, study: StudyConfig) -
             plots.append("coverage_excess.png")
             plot_task_bars(res["descriptives"], out / plots[-1], study.plot_dpi)
         bar.update()
+        bar.set_description("writing")
         public = {k: v for k, v in res.items() if not k.startswith("_")}
         (out / "results.json").write_text(json.dumps(public, indent=2) + "\n")
         (out / "report.md").write_text(markdown(public, plots))

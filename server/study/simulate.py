@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from tqdm import tqdm
 
 from ..config import Config, StudyConfig
 from ..tasks.trial import CONDITION
+from . import recordings
 from .db import StudyDB
 from .design import plan_order
 from .tlx import SCALE_MAX, SUBSCALES, TlxAnswer
@@ -110,11 +112,14 @@ def simulate(cfg: Config, db_path: str | Path, participants: int, seed: int, fas
                 skill, tlx_offset = model.skill(), rng.normal(0.0, study.simulate.tlx_participant_sd)
                 for position, (condition, task) in enumerate(plan):
                     if fast:
-                        metrics, finished, result_file = model.draw(condition, task, skill), True, ""
+                        metrics, finished = model.draw(condition, task, skill), True
+                        result_file = recording = ""
                     else:
+                        t0_s = time.time()
                         record = run_headless(cfg, task, MODE_OF[condition], seed=seed + index)
                         metrics = record["metrics"] | {"source": "scripted"}
                         finished, result_file = record["finished"], record["file"] or ""
+                        recording = recordings.newest_since(cfg.record.dir, task, condition, t0_s)
                     db.add_trial(
                         session,
                         condition,
@@ -123,6 +128,7 @@ def simulate(cfg: Config, db_path: str | Path, participants: int, seed: int, fas
                         metrics,
                         position=position,
                         result_file=result_file,
+                        recording=recording,
                         synthetic=fast,
                     )
                     written += 1
