@@ -100,3 +100,30 @@ def server() -> Iterator[ServerHandle]:
     """One console on the default configuration, shared by the tests that only read or steer."""
     with launch_server() as handle:
         yield handle
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    """The default configuration (tests that need other values build their own)."""
+    from touchteleop.config import load_config
+
+    return load_config()
+
+
+@pytest.fixture(scope="module")
+def tasks(cfg):
+    from touchteleop.tasks.paths import load_tasks
+
+    return load_tasks(cfg)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """Debian's Chromium, headless, one per test module."""
+    from browser import CHROMIUM_ARGS, chromium_path
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium_path(), headless=True, args=CHROMIUM_ARGS)
+        yield b
+        b.close()

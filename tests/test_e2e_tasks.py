@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 from conftest import get_json, launch_server
 
-from browser import CHROMIUM_ARGS, ImageCamera, Touch, chromium_path
+from browser import ImageCamera, Touch
 
-playwright_api = pytest.importorskip("playwright.sync_api")
 
 TABLET = {"width": 1180, "height": 820}
 # A 60 mm stroke through the workspace centre, played fast: C3 finishes in seconds.
@@ -31,14 +30,6 @@ def console(tmp_path_factory):
     task_file.write_text(json.dumps({"tasks": [SHORT_TASK]}))
     with launch_server(f"tasks.file={task_file}", f"tasks.results_dir={root / 'results'}") as handle:
         yield handle
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), headless=True, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 def open_page(browser, console, init_script: str | None = None):

@@ -7,19 +7,10 @@ import time
 import numpy as np
 import pytest
 
-from browser import CHROMIUM_ARGS, ImageCamera, Touch, chromium_path
+from browser import ImageCamera, Touch
 
-playwright_api = pytest.importorskip("playwright.sync_api")
 
 TABLET = {"width": 1180, "height": 820}
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), headless=True, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture

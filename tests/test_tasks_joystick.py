@@ -15,11 +15,6 @@ from touchteleop.tasks.joystick import JoystickIntegrator, apply_deadzone, view_
 DT_S = 0.001
 
 
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
 def integrator(cfg, start=(0.44, 0.0)) -> JoystickIntegrator:
     return JoystickIntegrator(cfg.joystick, cfg.workspace, view_axes_xy(CameraModel(cfg)), np.array(start))
 

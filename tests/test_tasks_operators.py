@@ -22,16 +22,6 @@ TOOL_LAG_S = 0.05  # stand-in for the arm: a first-order lag behind the referenc
 HOME_XY_M = np.array([0.44, 0.0])
 
 
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
-def tasks(cfg):
-    return load_tasks(cfg)
-
-
 def world_path(task) -> ArcPath:
     return ArcPath(task.frame.to_world_xy(task.path.points_m))
 

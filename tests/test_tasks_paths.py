@@ -15,16 +15,6 @@ from touchteleop.tasks.paths import (
 )
 
 
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
-def tasks(cfg):
-    return load_tasks(cfg)
-
-
 def test_sinusoid_amplitude_wavelength_and_length(cfg):
     s = cfg.tasks.sinusoid
     pts = sinusoid_points(SinusoidShape(type="sinusoid", amplitude_m=s.amplitude_m, wavelength_m=s.wavelength_m,

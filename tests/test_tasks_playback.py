@@ -11,18 +11,6 @@ from touchteleop.tasks.autonomy import Playback
 DT_S = 0.001
 
 
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
-def tasks(cfg):
-    from touchteleop.tasks.paths import load_tasks
-
-    return load_tasks(cfg)
-
-
 def run(pb: Playback, max_s: float = 200.0):
     refs, phases, commanded = [], [], []
     for _ in range(int(max_s / DT_S)):

@@ -44,16 +44,6 @@ class LagPlant:
         self.t_s += self.dt_s
 
 
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
-def tasks(cfg):
-    return load_tasks(cfg)
-
-
 HOME = (0.44, 0.0)
 
 
