@@ -538,6 +538,8 @@ class StudyConfig(_Section):
     )
     completion_threshold_s: float = Field(180.0, gt=0.0, description="the ECDF's mark: share finished by then")
     plot_dpi: int = Field(120, ge=50, le=600)
+    bootstrap_resamples: int = Field(9999, ge=100, description="paired-difference CIs (scipy.stats.bootstrap)")
+    confidence: float = Field(0.95, gt=0.0, lt=1.0, description="level of the bootstrap intervals")
     simulate: StudySimulateConfig = StudySimulateConfig()
 
 

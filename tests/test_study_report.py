@@ -12,6 +12,7 @@ import pytest
 from scipy import stats
 from statsmodels.stats.anova import AnovaRM
 from statsmodels.stats.multitest import multipletests
+
 from touchteleop.__main__ import main
 from touchteleop.config import Config
 from touchteleop.study.db import StudyDB
@@ -126,12 +127,23 @@ def test_report_matches_scipy_on_a_fixed_dataset(tmp_path) -> None:
     for k in ("F", "p", "eta_p2"):
         assert tlx_got[k] == pytest.approx(tlx_want[k], rel=1e-9)
     assert [pw["p_holm"] for pw in tlx_got["pairwise"]] == pytest.approx(list(tlx_want["p_holm"]), rel=1e-9)
+    study = cfg.study
+    for contrast in res["estimation"]["tlx"]:
+        later, earlier = contrast["contrast"].split("-")
+        diff = np.array(TLX[later]) - np.array(TLX[earlier])
+        ci = stats.bootstrap(
+            (diff,),
+            np.mean,
+            n_resamples=study.bootstrap_resamples,
+            confidence_level=study.confidence,
+            rng=np.random.default_rng(study.seed),
+        ).confidence_interval
+        assert contrast["mean"] == pytest.approx(diff.mean()) and contrast["ci"] == pytest.approx([ci.low, ci.high])
+    assert [c["contrast"] for c in res["estimation"]["cli"]] == ["C2-C1", "C3-C1", "C3-C2"]
 
     with StudyDB(db) as store:
         long = pd.DataFrame(store.signals(), columns=["participant", "condition", "t_s", "feature", "value"])
-    cli = load_index(long, cfg.study.load_index_weights).pivot(
-        index="participant", columns="condition", values="cli"
-    )
+    cli = load_index(long, cfg.study.load_index_weights).pivot(index="participant", columns="condition", values="cli")
     cli_want = expected_anova({c: list(cli[c]) for c in CONDITIONS})
     for k in ("F", "p", "eta_p2"):
         assert res["anova"]["cli"][k] == pytest.approx(cli_want[k], rel=1e-9)
@@ -147,7 +159,15 @@ def test_report_matches_scipy_on_a_fixed_dataset(tmp_path) -> None:
     out = tmp_path / "out"
     text = (out / "report.md").read_text()
     assert "Wilcoxon" in text and "partial eta squared" in text and "Synthetic" not in text
-    for png in ("ecdf_completion.png", "tlx_by_condition.png", "cli_by_condition.png", "coverage_excess.png"):
+    pngs = (
+        "ecdf_completion.png",
+        "tlx_by_condition.png",
+        "cli_by_condition.png",
+        "coverage_excess.png",
+        "tlx_paired_differences.png",
+        "cli_paired_differences.png",
+    )
+    for png in pngs:
         data = (out / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000, png
         assert f"]({png})" in text
@@ -228,15 +248,12 @@ def test_simulate_runs_real_headless_trials_and_links_their_records(tmp_path) ->
     )
     with StudyDB(db) as store:
         rows = store.conn.execute(
-            "SELECT condition, finished, metrics, result_file, recording, synthetic"
-            " FROM trials ORDER BY position"
+            "SELECT condition, finished, metrics, result_file, recording, synthetic FROM trials ORDER BY position"
         ).fetchall()
     assert sorted(r[0] for r in rows) == ["C1", "C2", "C3"]
     for condition, finished, metrics, result_file, recording, synthetic in rows:
         record = json.loads(Path(result_file).read_text())
         assert finished and not synthetic and record["condition"] == condition
         assert json.loads(metrics) == record["metrics"] | {"source": "scripted"}
-        made = sorted(
-            (tmp_path / "rec").glob(f"*_short_{condition}_trial*.mcap")
-        )  # when headless trials record
+        made = sorted((tmp_path / "rec").glob(f"*_short_{condition}_trial*.mcap"))  # when headless trials record
         assert recording == (str(made[-1]) if made else "")

@@ -10,6 +10,8 @@
   (``statsmodels`` ``AnovaRM``) with partial eta squared F df1 / (F df1 + df2), and
   pairwise paired t-tests (``scipy.stats.ttest_rel``) Holm-adjusted
   (``statsmodels`` ``multipletests``) with Cohen's d_z; Pearson r between TLX and CLI.
+* Paired estimation for TLX and CLI: every contrast's mean difference with a seeded BCa
+  bootstrap interval (``scipy.stats.bootstrap``), and the participants' differences.
 * Completion-time ECDF per condition with the share finished by ``completion_threshold_s``.
 
 Only participants with every needed condition enter a paired test. Output: ``report.md``,
@@ -123,6 +125,29 @@ def rm_anova(wide: pd.DataFrame) -> dict:
     }
 
 
+def estimation(wide: pd.DataFrame, study: StudyConfig) -> list[dict]:
+    """Paired differences (later minus earlier condition): mean and bootstrap CI (scipy, BCa, seeded)."""
+    out = []
+    for a, b in itertools.combinations(wide.columns, 2):
+        diff = (wide[b] - wide[a]).to_numpy()
+        ci = stats.bootstrap(
+            (diff,),
+            np.mean,
+            n_resamples=study.bootstrap_resamples,
+            confidence_level=study.confidence,
+            rng=np.random.default_rng(study.seed),
+        ).confidence_interval
+        out.append(
+            {
+                "contrast": f"{b}-{a}",
+                "mean": float(diff.mean()),
+                "ci": [float(ci.low), float(ci.high)],
+                "diffs": diff.tolist(),
+            }
+        )
+    return out
+
+
 def ecdf_shares(totals: pd.DataFrame, threshold_s: float) -> dict:
     """Per condition: participants with a total, and how many finished within the threshold."""
     out = {}
@@ -153,12 +178,8 @@ def analyse(db: StudyDB, study: StudyConfig, progress: tqdm | None = None) -> di
         for task in tasks
     }
     step("wilcoxon C1 vs C2")
-    totals = trials.pivot_table(
-        index="participant", columns="condition", values="completion_s", aggfunc="sum"
-    )
-    totals = totals.where(
-        trials.groupby(["participant", "condition"])["task"].nunique().unstack() == len(tasks)
-    )
+    totals = trials.pivot_table(index="participant", columns="condition", values="completion_s", aggfunc="sum")
+    totals = totals.where(trials.groupby(["participant", "condition"])["task"].nunique().unstack() == len(tasks))
     tests = {"completion_total": wilcoxon(totals.reindex(columns=list(MANUAL)).dropna())}
     for task in tasks:
         sub = trials[trials["task"] == task]
@@ -166,18 +187,21 @@ def analyse(db: StudyDB, study: StudyConfig, progress: tqdm | None = None) -> di
             tests[f"{key}/{task}"] = wilcoxon(paired(sub, key, MANUAL))
     step("TLX and load index")
     tlx = pd.DataFrame(db.tlx(), columns=None)
-    anova = {}
+    anova: dict = {}
+    paired_diffs: dict = {}
     tlx_wide = pd.DataFrame()
     if len(tlx):
         tlx_wide = paired(tlx.rename(columns={"participant_id": "participant"}), "raw", conditions)
         if len(tlx_wide) > 1:
             anova["tlx"] = rm_anova(tlx_wide)
+            paired_diffs["tlx"] = estimation(tlx_wide, study)
     cli_wide = pd.DataFrame()
     long = signals.frame(db)
     if len(long):
         cli_wide = paired(signals.load_index(long, study.load_index_weights), "cli", conditions)
         if len(cli_wide) > 1:
             anova["cli"] = rm_anova(cli_wide)
+            paired_diffs["cli"] = estimation(cli_wide, study)
     correlation = None
     both = (
         tlx_wide.stack().to_frame("tlx").join(cli_wide.stack().to_frame("cli"), how="inner")
@@ -197,6 +221,7 @@ def analyse(db: StudyDB, study: StudyConfig, progress: tqdm | None = None) -> di
         "descriptives": descriptives,
         "tests": tests,
         "anova": anova,
+        "estimation": paired_diffs,
         "tlx_cli_correlation": correlation,
         "ecdf": {"threshold_s": study.completion_threshold_s, "shares": shares},
         "_totals": totals,
@@ -230,6 +255,23 @@ def plot_box(wide: pd.DataFrame, label: str, path: Path, dpi: int) -> None:
     for i, c in enumerate(wide.columns, start=1):
         ax.scatter(np.full(len(wide), i), wide[c], s=10, alpha=0.5)
     ax.set(ylabel=label, title=f"{label} per condition")
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
+def plot_estimation(contrasts: list[dict], label: str, confidence: float, path: Path, dpi: int) -> None:
+    """Participants' paired differences (dots), mean (square) with its bootstrap CI, per contrast."""
+    fig, ax = plt.subplots(figsize=(5, 4))
+    jitter = np.random.default_rng(0)  # dot placement only
+    for i, c in enumerate(contrasts):
+        d = np.asarray(c["diffs"])
+        ax.scatter(i + jitter.uniform(-0.12, 0.12, d.size), d, s=10, alpha=0.5, color="grey")
+        lo, hi = c["ci"]
+        ax.errorbar(i + 0.3, c["mean"], yerr=[[c["mean"] - lo], [hi - c["mean"]]], fmt="s", color="black", capsize=4)
+    ax.axhline(0.0, color="grey", linewidth=0.8)
+    ax.set_xticks(range(len(contrasts)), [c["contrast"] for c in contrasts])
+    ax.set(ylabel=f"difference in {label}", title=f"Paired differences, mean and {confidence:.0%} bootstrap CI")
     fig.tight_layout()
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
@@ -323,13 +365,16 @@ def markdown(res: dict, plots: list[str]) -> str:
                 f" {_p(pw['p'])} | {_p(pw['p_holm'])} | {_f(pw['dz'])} |"
             )
         lines.append("")
+    for key, label in (("tlx", "raw NASA-TLX"), ("cli", "cognitive-load index")):
+        contrasts = res["estimation"].get(key)
+        if contrasts:
+            lines += [f"Paired differences of the {label} (mean, bootstrap CI):", ""]
+            lines += [f"- {c['contrast']}: {c['mean']:.2f} [{c['ci'][0]:.2f}, {c['ci'][1]:.2f}]" for c in contrasts]
+            lines.append("")
     corr = res["tlx_cli_correlation"]
     if corr is not None:
         lines += [
-            (
-                f"TLX vs CLI (participant x condition): Pearson r = {corr['r']:.2f}, p {_p(corr['p'])},"
-                f" n = {corr['n']}."
-            ),
+            (f"TLX vs CLI (participant x condition): Pearson r = {corr['r']:.2f}, p {_p(corr['p'])}, n = {corr['n']}."),
             "",
         ]
     ecdf = res["ecdf"]
@@ -340,9 +385,7 @@ def markdown(res: dict, plots: list[str]) -> str:
         "",
     ]
     for cond, s in ecdf["shares"].items():
-        lines.append(
-            f"- {cond}: {_f(None if s['share'] is None else 100 * s['share'], 0)} % ({s['under']}/{s['n']})"
-        )
+        lines.append(f"- {cond}: {_f(None if s['share'] is None else 100 * s['share'], 0)} % ({s['under']}/{s['n']})")
     lines += ["", *(f"![{p}]({p})" for p in plots), ""]
     return "\n".join(lines)
 
@@ -366,6 +409,11 @@ def write_report(db_path: str | Path, out_dir: str | Path, study: StudyConfig) -
             if len(res[key]):
                 name = f"{key[1:]}_by_condition.png"
                 plot_box(res[key], label, out / name, study.plot_dpi)
+                plots.append(name)
+            contrasts = res["estimation"].get(key[1:])
+            if contrasts:
+                name = f"{key[1:]}_paired_differences.png"
+                plot_estimation(contrasts, label, study.confidence, out / name, study.plot_dpi)
                 plots.append(name)
         bar.update()
         if res["descriptives"]:
