@@ -3,7 +3,9 @@
 The experimenter page (``/static/study.html``) enrols participants, follows a session's
 plan, links the console's last trial result to the current step and adds timestamped
 annotations; the NASA-TLX page (``/static/tlx.html``) posts one questionnaire per
-condition. The database is ``study.db`` of the app's config, opened at the first request.
+condition. The database is ``study.db`` of the app's config, opened at the first request;
+the handlers are coroutines, so they run one at a time on the event loop and share its one
+connection without a lock.
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ def trial_recording(runtime, task: str, condition: str) -> str:
     return recordings.pick(names, runtime.cfg.record.dir, task, condition, live["id"])
 
 
-def study_db(request: Request) -> StudyDB:
+async def study_db(request: Request) -> StudyDB:
     """The app's study database (opened once)."""
     state = request.app.state
     if getattr(state, "study_db", None) is None:
@@ -65,7 +67,7 @@ def study_db(request: Request) -> StudyDB:
     return state.study_db
 
 
-def full_access(request: Request) -> None:
+async def full_access(request: Request) -> None:
     """Writes need the access token (spectators may read)."""
     if getattr(request.state, "access", None) is not Access.FULL:
         raise HTTPException(403, "study writes need the access token")
@@ -82,7 +84,7 @@ def _session(db: StudyDB, session_id: int) -> dict:
 
 
 @router.get("")
-def overview(request: Request, db: DB) -> dict:
+async def overview(request: Request, db: DB) -> dict:
     """Every session with its participant and how many plan steps are done."""
     sessions = []
     for s in db.sessions():
@@ -99,7 +101,7 @@ def overview(request: Request, db: DB) -> dict:
 
 
 @router.post("/participants", dependencies=[Depends(full_access)])
-def enrol(body: Enrol, request: Request, db: DB) -> dict:
+async def enrol(body: Enrol, request: Request, db: DB) -> dict:
     """Enrol a participant and start their session with the counterbalanced plan."""
     study = request.app.state.runtime.cfg.study
     if body.participant_id in db.participants():
@@ -107,11 +109,11 @@ def enrol(body: Enrol, request: Request, db: DB) -> dict:
     db.add_participant(body.participant_id, body.demographics)
     plan = plan_order(len(db.sessions()), study.conditions, study.tasks, study.design, study.seed)
     session_id = db.start_session(body.participant_id, plan, study.design, study.seed)
-    return session_detail(session_id, db)
+    return await session_detail(session_id, db)
 
 
 @router.get("/sessions/{session_id}")
-def session_detail(session_id: int, db: DB) -> dict:
+async def session_detail(session_id: int, db: DB) -> dict:
     """A session: its plan with progress, TLX answers and annotations."""
     return {
         "session": _session(db, session_id),
@@ -122,7 +124,7 @@ def session_detail(session_id: int, db: DB) -> dict:
 
 
 @router.post("/sessions/{session_id}/tlx", dependencies=[Depends(full_access)])
-def submit_tlx(session_id: int, body: TlxIn, db: DB) -> dict:
+async def submit_tlx(session_id: int, body: TlxIn, db: DB) -> dict:
     """Store a NASA-TLX for one condition of the session (raw, and weighted if choices are given)."""
     _session(db, session_id)
     if body.condition not in {c for c, _ in db.plan(session_id)}:
@@ -137,14 +139,14 @@ def submit_tlx(session_id: int, body: TlxIn, db: DB) -> dict:
 
 
 @router.post("/sessions/{session_id}/annotations", dependencies=[Depends(full_access)])
-def annotate(session_id: int, body: AnnotationIn, db: DB) -> dict:
+async def annotate(session_id: int, body: AnnotationIn, db: DB) -> dict:
     """A timestamped note (e.g. a high-load event), optionally tied to a trial."""
     _session(db, session_id)
     return db.add_annotation(session_id, body.text, trial_id=body.trial_id)
 
 
 @router.post("/sessions/{session_id}/trials", dependencies=[Depends(full_access)])
-def link_trial(session_id: int, body: TrialLink, request: Request, db: DB) -> dict:
+async def link_trial(session_id: int, body: TrialLink, request: Request, db: DB) -> dict:
     """Record the console's last trial result as the plan step ``position``."""
     _session(db, session_id)
     plan = db.plan(session_id)
