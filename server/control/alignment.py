@@ -15,9 +15,14 @@ about its tip, where the moment about the sensor turns with the tool and a filte
 lag it by L times the turn (measured: the estimate followed the turning reference by 8 deg).
 
 The reference axis a_ref turns toward n_hat at the rate omega = gain * asin|a_ref x n_hat|
-(rad/s), with a deadband and a rate limit; still at first contact it runs at ``rate_gain``,
-and afterwards, held when still, at ``sliding_gain`` while sliding (0 = hold), which follows
-a curved surface under the sweep. Rotating a_ref about an axis across it keeps the tool's yaw.
+(rad/s), with a deadband and a rate limit. Still at first contact it runs at ``rate_gain``
+and at most ``rate_max_deg_s`` (turning about the tip rolls the contact and kicks the force);
+afterwards, held when still, at ``sliding_gain`` while sliding (0 = hold), which follows a
+curved surface under the sweep, with a limit that grows with the normal force F: the
+estimate's noise falls as 1 / F, so it is ``rate_max_deg_s`` up to ``rate_force_ref_n`` and
+in proportion to F above, at most ``rate_cap_deg_s`` (the noise-driven turn stays the same,
+and at 5 N the tool can follow a cylinder's normal turning at ~14 deg/s under a 50 mm/s
+sweep). Rotating a_ref about an axis across it keeps the tool's yaw.
 """
 
 from __future__ import annotations
@@ -65,6 +70,12 @@ class SurfaceAlignment:
         n = d + (root - along) * f_hat
         return n / np.linalg.norm(n)
 
+    def rate_limit_rad_s(self, force_n: float) -> float:
+        """Turn-rate limit (rad/s) at a normal force (N): proportional to it above the reference."""
+        c = self.cfg
+        scale = max(force_n / c.rate_force_ref_n, 1.0)
+        return math.radians(min(c.rate_max_deg_s * scale, max(c.rate_cap_deg_s, c.rate_max_deg_s)))
+
     def update(self, force_w: np.ndarray, moment_w: np.ndarray, tool_axis: np.ndarray,
                tangential_velocity_w: np.ndarray, still_allowed: bool) -> float:
         """One period of alignment; returns the filtered tilt error (rad) of the reference.
@@ -73,7 +84,8 @@ class SurfaceAlignment:
         ``still_allowed`` False the reference only moves while sliding (held when still).
         """
         c = self.cfg
-        if float(np.dot(force_w, tool_axis)) < c.min_force_n:
+        f_n = float(np.dot(force_w, tool_axis))
+        if f_n < c.min_force_n:
             return self.tilt_rad
         self.sliding = float(np.linalg.norm(tangential_velocity_w)) > c.still_speed_m_s
         if not (self.sliding or still_allowed):
@@ -88,7 +100,8 @@ class SurfaceAlignment:
         gain = c.sliding_gain_1_s if self.sliding else c.rate_gain_1_s
         if self.tilt_rad <= math.radians(c.deadband_deg) or gain == 0.0:
             return self.tilt_rad
-        rate = min(gain * self.tilt_rad, math.radians(c.rate_max_deg_s))
+        limit = self.rate_limit_rad_s(f_n) if self.sliding else math.radians(c.rate_max_deg_s)
+        rate = min(gain * self.tilt_rad, limit)
         omega = cross / sin_tilt * rate
         self.rot_ref = pin.exp3(omega * self.dt_s) @ self.rot_ref
         return self.tilt_rad

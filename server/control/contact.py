@@ -1,7 +1,8 @@
 """Modes of the force controller and the contact detector that switches them.
 
     free --engage--> approach --F > F_th for dwell_on--> contact
-    contact: align (onto the contact normal at a light force) -> estimate (force ramp) -> regulate (F*)
+    contact: align (onto the contact normal at a light force, until the tilt error has stayed
+             below the aligned threshold for align_settle_s) -> estimate (force ramp) -> regulate (F*)
     contact --F < F_release for dwell_off--> hold (back off, stand still) --hold_s--> approach
     approach --travel > travel_max--> free          any --joint speed too high--> estop
 
@@ -76,11 +77,13 @@ class ModeMachine:
         self.t_phase_s = 0.0
         self.surface_known = False
         self.losses = 0
+        self._aligned_since: float | None = None
 
     def _set(self, t_s: float, mode: Mode, phase: Phase = Phase.NONE) -> None:
         if mode != self.mode:
             self.t_mode_s = t_s
         self.mode, self.phase, self.t_phase_s = mode, phase, t_s
+        self._aligned_since = None
 
     def engage(self, t_s: float) -> None:
         if self.mode == Mode.FREE:
@@ -117,8 +120,13 @@ class ModeMachine:
             self.detector.reset(False)
             self._set(t_s, Mode.APPROACH)
         elif self.mode == Mode.CONTACT and self.phase == Phase.ALIGN:
+            if not aligned:
+                self._aligned_since = None
+            elif self._aligned_since is None:
+                self._aligned_since = t_s
             dwell = t_s - self.t_phase_s
-            if (dwell >= c.align_time_min_s and aligned) or dwell >= c.align_time_max_s:
+            settled = self._aligned_since is not None and t_s - self._aligned_since + 1e-9 >= c.align_settle_s
+            if (dwell >= c.align_time_min_s and settled) or dwell >= c.align_time_max_s:
                 if self.estimate_enabled:
                     self._set(t_s, Mode.CONTACT, Phase.ESTIMATE)
                 else:

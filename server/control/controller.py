@@ -9,7 +9,8 @@ reference z_d:
 * free: hover ``hover_height_m`` above the nominal surface height, tool straight down;
 * approach: z_d moves along e_n at ``approach_speed_m_s``;
 * contact / align: hold ``align_force_n`` and turn the tool onto the contact normal;
-* contact / estimate: the force ramp of the stiffness estimator, then gains from k_est;
+* contact / estimate: down from the align force to the ramp's start (at the ramp's rate, then
+  ``ramp_settle_s`` still), the force ramp of the stiffness estimator, then gains from k_est;
 * contact / regulate: the admittance holds F* (or its profile) while the operator steers;
 * hold: after a contact loss, back off ``retract_m`` and stand still, then re-approach;
 * estop: gravity and joint braking only (latched).
@@ -198,7 +199,9 @@ class Controller:
                 self._hold_xy = arm.tip_pos_m[:2].copy()
             if phase == Phase.ESTIMATE:
                 self.estimator.reset()
-                self._estimate_t0 = t
+                e = c.estimator
+                rate = (e.ramp_end_n - e.ramp_start_n) / e.ramp_s
+                self._estimate_t0 = t + abs(self._target_n - e.ramp_start_n) / rate + e.ramp_settle_s
             elif phase == Phase.REGULATE:
                 self._hold_xy = None
                 self._regulate_t0 = t
@@ -229,8 +232,11 @@ class Controller:
             self._target_n = self._toward(self._target_n, c.contact.align_force_n)
             self.alignment.update(force_w, moment_w, arm.tip_rot[:, 2], v_t, still_allowed=True)
         elif phase == Phase.ESTIMATE:
-            self._target_n = self._ramp_target(t)
-            self.estimator.add(t, f_n, z - self.admittance.z0)
+            if t < self._estimate_t0:  # first down from align_force_n to the ramp's start, and settle
+                self._target_n = self._toward(self._target_n, c.estimator.ramp_start_n)
+            else:
+                self._target_n = self._ramp_target(t)
+                self.estimator.add(t, f_n, z - self.admittance.z0)
             e = c.estimator
             elapsed = t - self._estimate_t0
             if (elapsed >= e.ramp_s and f_n >= e.ramp_end_n) or elapsed >= e.ramp_s + e.ramp_hold_max_s:

@@ -5,7 +5,11 @@ While the force target ramps 1 -> 10 N, samples (F_i, delta_i) of the measured n
 first contact) are split by force into bands [1, 3], (3, 7], (7, 10] N. In each band a
 RANSAC line with intercept, F = k_j delta + b_j, is fitted (the intercept absorbs an error in
 the contact point t0 and a lagging force reading), with an inlier threshold scaled to the
-measured force noise; the band slope k_j (N/m) is the least-squares slope of its inliers.
+measured force noise; the band slope k_j (N/m) is the least-squares slope of its inliers,
+fitted with the indentation rate as a further regressor (F = k delta + c delta_dot + b): at the
+ramp's start the indentation accelerates and the surface's damping (and the force reading's
+lag) add a growing c delta_dot, which a line reads as stiffness (measured on 500 N/m: the
+first band +55 %, the others within 4 %).
 The bands are combined as k_est = sum_j w_j k_j / sum_j w_j over the bands that had enough
 samples (w = 0.25 / 0.5 / 0.25 by default).
 """
@@ -31,16 +35,22 @@ class StiffnessEstimate:
     samples: int
 
 
-def _line_fit(delta: np.ndarray, force: np.ndarray) -> tuple[float, float]:
-    """Least-squares F = k delta + b; returns (k, b)."""
-    a = np.column_stack([delta, np.ones_like(delta)])
-    (k, b), *_ = np.linalg.lstsq(a, force, rcond=None)
-    return float(k), float(b)
+def _line_fit(delta: np.ndarray, force: np.ndarray, rate: np.ndarray | None = None) -> float:
+    """Least-squares slope k of F = k delta + b (+ c delta_dot when ``rate`` is given), N/m."""
+    cols = [delta, np.ones_like(delta)]
+    if rate is not None and np.ptp(rate) > 1e-3 * float(np.abs(rate).max()):  # a constant rate is the intercept
+        cols.append((rate - rate.mean()) * (np.ptp(delta) / np.ptp(rate)))  # scaled like delta, for conditioning
+    coef, *_ = np.linalg.lstsq(np.column_stack(cols), force, rcond=None)
+    return float(coef[0])
 
 
 def ransac_slope(delta: np.ndarray, force: np.ndarray, threshold_n: float, iters: int,
-                 rng: np.random.Generator) -> tuple[float, int]:
-    """RANSAC line with intercept through (delta, force); returns (slope N/m, inlier count)."""
+                 rng: np.random.Generator, rate: np.ndarray | None = None) -> tuple[float, int]:
+    """RANSAC line with intercept through (delta, force); returns (slope N/m, inlier count).
+
+    The inliers' final fit also takes the indentation rate ``rate`` (m/s) as a regressor when
+    given: the surface's damping and the reading's lag add c delta_dot to the force.
+    """
     n = len(delta)
     best = np.ones(n, dtype=bool)
     best_count = 0
@@ -55,7 +65,7 @@ def ransac_slope(delta: np.ndarray, force: np.ndarray, threshold_n: float, iters
             best, best_count = inliers, count
     if best_count < 2 or np.ptp(delta[best]) == 0.0:
         best = np.ones(n, dtype=bool)
-    k, _ = _line_fit(delta[best], force[best])
+    k = _line_fit(delta[best], force[best], None if rate is None else rate[best])
     return k, int(best.sum())
 
 
@@ -70,11 +80,13 @@ class StiffnessEstimator:
         self.cfg = cfg
         self.period_s = 1.0 / cfg.sample_hz
         self._rng = np.random.default_rng(cfg.seed)
+        self._time: list[float] = []
         self._force: list[float] = []
         self._delta: list[float] = []
         self._next_t = 0.0
 
     def reset(self) -> None:
+        self._time.clear()
         self._force.clear()
         self._delta.clear()
         self._next_t = 0.0
@@ -84,6 +96,7 @@ class StiffnessEstimator:
         if t_s + 1e-9 < self._next_t:
             return
         self._next_t = t_s + self.period_s
+        self._time.append(t_s)
         self._force.append(force_n)
         self._delta.append(indentation_m)
 
@@ -96,6 +109,7 @@ class StiffnessEstimator:
         c = self.cfg
         force = np.asarray(self._force)
         delta = np.asarray(self._delta)
+        rate = np.gradient(delta, np.asarray(self._time)) if c.rate_term and len(delta) > 1 else None
         threshold = max(c.ransac_threshold_n, c.ransac_noise_factor * force_noise_std_n)
         slopes: list[float | None] = []
         inliers: list[int] = []
@@ -106,7 +120,8 @@ class StiffnessEstimator:
                 slopes.append(None)
                 inliers.append(0)
                 continue
-            k, count = ransac_slope(delta[sel], force[sel], threshold, c.ransac_iters, self._rng)
+            k, count = ransac_slope(delta[sel], force[sel], threshold, c.ransac_iters, self._rng,
+                                    None if rate is None else rate[sel])
             slopes.append(k if k > 0.0 else None)
             inliers.append(count if k > 0.0 else 0)
         used = [(w, k) for w, k in zip(c.weights, slopes) if k is not None]
