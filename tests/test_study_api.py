@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import pytest
 from fastapi import FastAPI, Request
 from fastapi.testclient import TestClient
+
 from touchteleop.access import Access
 from touchteleop.config import Config
 from touchteleop.study.api import router
@@ -28,9 +29,7 @@ class FakeTrials:
 
 @pytest.fixture
 def client(tmp_path):
-    cfg = Config.model_validate(
-        {"study": {"db": str(tmp_path / "s.db")}, "record": {"dir": str(tmp_path / "rec")}}
-    )
+    cfg = Config.model_validate({"study": {"db": str(tmp_path / "s.db")}, "record": {"dir": str(tmp_path / "rec")}})
     runtime = SimpleNamespace(cfg=cfg, trials=FakeTrials(), recorder=SimpleNamespace(recordings=list))
     app = FastAPI()
     app.state.runtime = runtime
@@ -54,15 +53,10 @@ def test_enrol_link_trial_and_recording(client, tmp_path) -> None:
     assert client.post("/api/study/participants", json={"participant_id": "A1"}).status_code == 409
     assert client.post("/api/study/participants", json={"participant_id": "no names!"}).status_code == 422
     assert (
-        client.post(
-            "/api/study/participants", json={"participant_id": "B"}, headers={"x-full": ""}
-        ).status_code
-        == 403
+        client.post("/api/study/participants", json={"participant_id": "B"}, headers={"x-full": ""}).status_code == 403
     )
     sid = detail["session"]["id"]
-    assert (
-        client.post(f"/api/study/sessions/{sid}/trials", json={"position": 0}).status_code == 409
-    )  # none yet
+    assert client.post(f"/api/study/sessions/{sid}/trials", json={"position": 0}).status_code == 409  # none yet
 
     condition, task = plan[0]
     trials = client.runtime.trials
@@ -72,9 +66,7 @@ def test_enrol_link_trial_and_recording(client, tmp_path) -> None:
         "finished": True,
         "metrics": {},
     }
-    assert (
-        client.post(f"/api/study/sessions/{sid}/trials", json={"position": 0}).status_code == 409
-    )  # other step
+    assert client.post(f"/api/study/sessions/{sid}/trials", json={"position": 0}).status_code == 409  # other step
     trials.last_result = {
         "condition": condition,
         "task": task,
@@ -104,10 +96,7 @@ def test_weighted_tlx_and_annotations(client) -> None:
     weights = dict(zip(SUBSCALES, [5, 4, 3, 2, 1, 0], strict=True))
     assert row["weights"] == weights and row["raw"] == pytest.approx(45.0)
     assert row["weighted"] == pytest.approx(sum(scores[k] * weights[k] for k in SUBSCALES) / 15)
-    assert (
-        client.post(f"/api/study/sessions/{sid}/tlx", json={"condition": "C9", "scores": scores}).status_code
-        == 422
-    )
+    assert client.post(f"/api/study/sessions/{sid}/tlx", json={"condition": "C9", "scores": scores}).status_code == 422
     assert (
         client.post(
             f"/api/study/sessions/{sid}/tlx",
@@ -115,6 +104,9 @@ def test_weighted_tlx_and_annotations(client) -> None:
         ).status_code
         == 422
     )
+    notes: list[tuple[str, str]] = []
+    client.runtime.recorder.annotate = lambda text, source: notes.append((text, source)) or True
     note = client.post(f"/api/study/sessions/{sid}/annotations", json={"text": "high-load event"}).json()
+    assert note.pop("in_recording") and notes == [("high-load event", "study:W")]
     assert client.get(f"/api/study/sessions/{sid}").json()["annotations"] == [note]
     assert client.get("/api/study/sessions/999").status_code == 404

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import json
 import sqlite3
+import time
 import urllib.error
 import urllib.request
 
 import pytest
 from browser import CHROMIUM_ARGS, chromium_path
 from conftest import get_json, launch_server
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 
@@ -26,11 +29,30 @@ def post_json(url: str, body: dict, token: str | None) -> tuple[int, dict]:
         return exc.code, json.loads(exc.read() or b"{}")
 
 
+def recorded_notes(path, timeout_s: float = 15.0) -> list[str]:
+    """The annotation texts in a recording's /events, once its writer has finished the file."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            with open(path, "rb") as f:
+                events = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/events"])]
+            notes = [e["message"] for e in events if e.get("kind") == "annotation"]
+            if notes or time.monotonic() > deadline:
+                return notes
+        except (McapError, OSError):  # still being written: try again until the deadline
+            if time.monotonic() > deadline:
+                raise
+        time.sleep(0.2)
+
+
 def test_tlx_form_stores_what_was_entered(tmp_path) -> None:
     db = tmp_path / "study.db"
     with (
         launch_server(
-            f"study.db={db}", f"tasks.results_dir={tmp_path / 'results'}", wait_frames=False
+            f"study.db={db}",
+            f"tasks.results_dir={tmp_path / 'results'}",
+            f"record.dir={tmp_path / 'rec'}",
+            wait_frames=False,
         ) as console,
         playwright_api.sync_playwright() as p,
     ):
@@ -42,17 +64,20 @@ def test_tlx_form_stores_what_was_entered(tmp_path) -> None:
         page.get_by_test_id("enrol-id").fill("P-017")
         page.get_by_test_id("enrol").click()
         page.wait_for_function("document.querySelectorAll('#plan tr').length === 6", timeout=10000)
+        recording = console.post("/api/record/start")["name"]
         page.get_by_test_id("note").fill("high-load event")
         page.get_by_test_id("annotate").click()
         page.wait_for_function(
             "document.querySelector('#notes').textContent.includes('high-load event')", timeout=10000
         )
+        assert console.post("/api/record/stop")["name"] == recording
+        assert "high-load event" in recorded_notes(tmp_path / "rec" / recording)
         overview = get_json(console.url + "/api/study", token=console.token)
         session = overview["sessions"][0]
         assert session["participant_id"] == "P-017" and session["steps"] == 6
-        condition = get_json(f"{console.url}/api/study/sessions/{session['id']}", token=console.token)[
-            "progress"
-        ][0]["condition"]
+        condition = get_json(f"{console.url}/api/study/sessions/{session['id']}", token=console.token)["progress"][0][
+            "condition"
+        ]
 
         page.goto(f"{console.url}/static/tlx.html?session={session['id']}&condition={condition}")
         page.wait_for_selector("[data-testid=tlx-frustration]")

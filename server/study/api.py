@@ -2,10 +2,10 @@
 
 The experimenter page (``/static/study.html``) enrols participants, follows a session's
 plan, links the console's last trial result to the current step and adds timestamped
-annotations; the NASA-TLX page (``/static/tlx.html``) posts one questionnaire per
-condition. The database is ``study.db`` of the app's config, opened at the first request;
-the handlers are coroutines, so they run one at a time on the event loop and share its one
-connection without a lock.
+annotations (also into the recordings in progress); the NASA-TLX page
+(``/static/tlx.html``) posts one questionnaire per condition. The database is ``study.db``
+of the app's config, opened at the first request; the handlers are coroutines, so they run
+one at a time on the event loop and share its one connection without a lock.
 """
 
 from __future__ import annotations
@@ -35,9 +35,7 @@ class Enrol(BaseModel):
 class TlxIn(BaseModel):
     condition: str = Field(max_length=8)
     scores: dict[str, float]
-    choices: list[str] | None = Field(
-        None, description="15 pairwise choices in tlx.PAIRS order (weighted form)"
-    )
+    choices: list[str] | None = Field(None, description="15 pairwise choices in tlx.PAIRS order (weighted form)")
 
 
 class AnnotationIn(BaseModel):
@@ -139,10 +137,14 @@ async def submit_tlx(session_id: int, body: TlxIn, db: DB) -> dict:
 
 
 @router.post("/sessions/{session_id}/annotations", dependencies=[Depends(full_access)])
-async def annotate(session_id: int, body: AnnotationIn, db: DB) -> dict:
-    """A timestamped note (e.g. a high-load event), optionally tied to a trial."""
+async def annotate(session_id: int, body: AnnotationIn, request: Request, db: DB) -> dict:
+    """A timestamped note (e.g. a high-load event), optionally tied to a trial; also written into
+    every recording in progress (``in_recording`` says whether one was)."""
     _session(db, session_id)
-    return db.add_annotation(session_id, body.text, trial_id=body.trial_id)
+    note = db.add_annotation(session_id, body.text, trial_id=body.trial_id)
+    participant = db.session(session_id)["participant_id"]
+    recorded = request.app.state.runtime.recorder.annotate(body.text, source=f"study:{participant}")
+    return note | {"in_recording": recorded}
 
 
 @router.post("/sessions/{session_id}/trials", dependencies=[Depends(full_access)])
