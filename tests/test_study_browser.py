@@ -9,12 +9,9 @@ import urllib.error
 import urllib.request
 
 import pytest
-from browser import CHROMIUM_ARGS, chromium_path
 from conftest import get_json, launch_server
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-
-playwright_api = pytest.importorskip("playwright.sync_api")
 
 ENTERED = {"mental": 85, "physical": 15, "temporal": 60, "performance": 30, "effort": 70, "frustration": 45}
 
@@ -45,20 +42,17 @@ def recorded_notes(path, timeout_s: float = 15.0) -> list[str]:
         time.sleep(0.2)
 
 
-def test_tlx_form_stores_what_was_entered(tmp_path) -> None:
+def test_tlx_form_stores_what_was_entered(tmp_path, browser) -> None:
     db = tmp_path / "study.db"
-    with (
-        launch_server(
-            f"study.db={db}",
-            f"tasks.results_dir={tmp_path / 'results'}",
-            f"record.dir={tmp_path / 'rec'}",
-            wait_frames=False,
-        ) as console,
-        playwright_api.sync_playwright() as p,
-    ):
+    with launch_server(
+        f"study.db={db}",
+        f"tasks.results_dir={tmp_path / 'results'}",
+        f"record.dir={tmp_path / 'rec'}",
+        wait_frames=False,
+    ) as console:
         assert post_json(console.url + "/api/study/participants", {"participant_id": "x"}, None)[0] == 401
-        browser = p.chromium.launch(executable_path=chromium_path(), headless=True, args=CHROMIUM_ARGS)
-        page = browser.new_context().new_page()
+        context = browser.new_context()
+        page = context.new_page()
         page.goto(console.page_url)  # the token goes into the cookie
         page.goto(console.url + "/static/study.html")
         page.get_by_test_id("enrol-id").fill("P-017")
@@ -88,7 +82,7 @@ def test_tlx_form_stores_what_was_entered(tmp_path) -> None:
         status.filter(has_text="Saved").wait_for(timeout=10000)
         raw = sum(ENTERED.values()) / 6
         assert f"{raw:.1f}" in status.text_content()
-        browser.close()
+        context.close()
 
         detail = get_json(f"{console.url}/api/study/sessions/{session['id']}", token=console.token)
         assert [a["text"] for a in detail["annotations"]] == ["high-load event"]

@@ -8,6 +8,7 @@ from collections import Counter
 
 import pandas as pd
 import pytest
+
 from touchteleop.config import Config
 from touchteleop.study.db import SCHEMA_VERSION, StudyDB, StudyDBError
 from touchteleop.study.design import block_size, plan_order, williams_sequences
