@@ -56,6 +56,7 @@ def test_tlx_form_stores_what_was_entered(tmp_path, browser) -> None:
         page.goto(console.page_url)  # the token goes into the cookie
         page.goto(console.url + "/static/study.html")
         page.get_by_test_id("enrol-id").fill("P-017")
+        page.get_by_test_id("enrol-demographics").fill('{"age": 34, "gaming_h_per_week": 2}')
         page.get_by_test_id("enrol").click()
         page.wait_for_function("document.querySelectorAll('#plan tr').length === 6", timeout=10000)
         recording = console.post("/api/record/start")["name"]
@@ -98,6 +99,8 @@ def test_tlx_form_stores_what_was_entered(tmp_path, browser) -> None:
         assert code == 422
 
     conn = sqlite3.connect(db)
+    (demographics,) = conn.execute("SELECT demographics FROM participants WHERE id = 'P-017'").fetchone()
+    assert json.loads(demographics) == {"age": 34, "gaming_h_per_week": 2}
     stored = conn.execute(
         "SELECT mental, physical, temporal, performance, effort, frustration, raw FROM tlx"
     ).fetchall()

@@ -70,8 +70,16 @@ async function show(id) {
 
 $("enrol").addEventListener("submit", async (ev) => {
   ev.preventDefault();
-  const out = await api("/participants", { participant_id: $("pid").value });
-  if (out) { current = out.session.id; $("pid").value = ""; await refresh(); }
+  let demographics = null;
+  try {
+    demographics = $("demographics").value.trim() ? JSON.parse($("demographics").value) : null;
+  } catch (err) {
+    $("status").textContent = `demographics: not JSON (${err.message})`;
+    $("status").className = "bad";
+    return;
+  }
+  const out = await api("/participants", { participant_id: $("pid").value, demographics });
+  if (out) { current = out.session.id; $("pid").value = $("demographics").value = ""; await refresh(); }
 });
 
 $("annotate").addEventListener("submit", async (ev) => {
