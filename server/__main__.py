@@ -6,7 +6,6 @@ import argparse
 import logging
 import sys
 
-
 from .config import Config, load_config
 
 # CLI flag -> config key, for the flags that are shorthands of config values.

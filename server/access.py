@@ -64,7 +64,9 @@ class RedactTokens(logging.Filter):
 
     def filter(self, record: logging.LogRecord) -> bool:
         if isinstance(record.args, tuple):
-            record.args = tuple(_TOKEN_IN_TEXT.sub(r"\1<redacted>", a) if isinstance(a, str) else a for a in record.args)
+            record.args = tuple(
+                _TOKEN_IN_TEXT.sub(r"\1<redacted>", a) if isinstance(a, str) else a for a in record.args
+            )
         if isinstance(record.msg, str):
             record.msg = _TOKEN_IN_TEXT.sub(r"\1<redacted>", record.msg)
         return True

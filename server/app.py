@@ -192,7 +192,9 @@ def create_app(cfg: Config, runtime: Runtime | None = None) -> FastAPI:
     @app.post("/api/trial/start")
     async def api_trial_start(request: Request, task: str = Body(max_length=40),
                               mode: str = Body(max_length=20)) -> JSONResponse:
-        """Start a trial of ``task`` in ``mode`` (touch, joystick, autonomous); autonomous needs an attended operator."""
+        """Start a trial of ``task`` in ``mode`` (touch, joystick, autonomous).
+
+        Autonomous needs an attended operator."""
         if (denied := full_access(request)) is not None:
             return denied
         safety = rt.supervisor.evaluate(time.monotonic())

@@ -132,7 +132,9 @@ def error(code: str, message: str) -> str:
 
 
 def pong(t_client_ms: float, t_server_s: float) -> str:
-    return json.dumps({"type": "pong", "version": PROTOCOL_VERSION, "t_client_ms": t_client_ms, "t_server_s": t_server_s})
+    return json.dumps(
+        {"type": "pong", "version": PROTOCOL_VERSION, "t_client_ms": t_client_ms, "t_server_s": t_server_s}
+    )
 
 
 def session(state: dict, you: str, role: str) -> str:
@@ -142,7 +144,9 @@ def session(state: dict, you: str, role: str) -> str:
 
 def input_result(seq: int, accepted: bool, reason: str) -> str:
     """server -> client: sent only when an input did not move the reference (jump guard)."""
-    return json.dumps({"type": "input", "version": PROTOCOL_VERSION, "seq": seq, "accepted": accepted, "reason": reason})
+    return json.dumps(
+        {"type": "input", "version": PROTOCOL_VERSION, "seq": seq, "accepted": accepted, "reason": reason}
+    )
 
 
 def trial(live: dict | None) -> str:

@@ -26,7 +26,7 @@ import numpy as np
 
 from .config import Config
 from .control.contact import Mode, Phase
-from .control.controller import ControlOutput, Controller, home_configuration
+from .control.controller import Controller, ControlOutput, home_configuration
 from .control.model import ArmModel
 from .control.wrench import ToolCompensation
 from .mapping import InputMapper, MappedInput, ReferenceLimiter

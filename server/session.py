@@ -70,7 +70,8 @@ class Session:
         if client.access is not Access.FULL:
             raise SessionError("read_only", "this client has no access token: it may only watch")
         if self.operator_id not in (None, client_id):
-            raise SessionError("control_held", f"{self.clients[self.operator_id].label} holds control; ask for a handover")
+            holder = self.clients[self.operator_id].label
+            raise SessionError("control_held", f"{holder} holds control; ask for a handover")
         self.operator_id = client_id
         self._left_key = None
         client.last_heartbeat = self.clock()

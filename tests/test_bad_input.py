@@ -112,12 +112,12 @@ def test_each_bad_kind_gets_an_error_and_changes_nothing(console):
             for name, raw, code in cases:
                 n_errors, frames = len(op.errors), watcher.frames
                 await op.ws.send(raw)
-                await until(lambda: len(op.errors) > n_errors, f"an error for {name}")
+                await until(lambda n=n_errors: len(op.errors) > n, f"an error for {name}")
                 err = op.errors[-1]
                 assert (err["type"], err["version"], err["code"]) == ("error", 1, code), f"{name}: {err}"
                 assert err["message"]
                 assert steering(await state_of(console)) == steering(before), name
-                await until(lambda: watcher.frames >= frames + 2, f"the watcher's frames after {name}")
+                await until(lambda f=frames: watcher.frames >= f + 2, f"the watcher's frames after {name}")
             # (``ref`` is the controller's own reference, which moves by itself while it approaches
             # and holds contact; ``target`` is the only thing an input sets, so that is compared.)
             assert not [t for t in op.texts if t.get("type") == "input"]  # nothing reached the mapper

@@ -7,10 +7,8 @@ import time
 
 import numpy as np
 import pytest
-from conftest import get_json, launch_server
-
 from browser import ImageCamera, Touch
-
+from conftest import get_json, launch_server
 
 TABLET = {"width": 1180, "height": 820}
 # A 60 mm stroke through the workspace centre, played fast: C3 finishes in seconds.

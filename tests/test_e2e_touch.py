@@ -6,9 +6,7 @@ import time
 
 import numpy as np
 import pytest
-
 from browser import ImageCamera, Touch
-
 
 TABLET = {"width": 1180, "height": 820}
 

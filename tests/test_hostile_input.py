@@ -18,10 +18,13 @@ json_scalars = st.one_of(
     st.none(), st.booleans(), st.integers(min_value=-(2**70), max_value=2**70),
     st.floats(allow_nan=True, allow_infinity=True), text,
 )
-json_values = st.recursive(json_scalars, lambda inner: st.lists(inner, max_size=4) | st.dictionaries(text, inner, max_size=4), max_leaves=12)
+json_values = st.recursive(
+    json_scalars, lambda inner: st.lists(inner, max_size=4) | st.dictionaries(text, inner, max_size=4), max_leaves=12
+)
 near_valid = st.fixed_dictionaries(
     {"type": st.sampled_from(["pointer", "ping", "heartbeat", "control", "estop", "rearm", "stick", "x", ""])},
-    optional={"version": json_values, "v": json_values, "phase": json_values, "id": json_values, "u": json_values, "v_": json_values,
+    optional={"version": json_values, "v": json_values, "phase": json_values, "id": json_values, "u": json_values,
+              "v_": json_values,
               "seq": json_values, "action": json_values, "to": json_values, "visible": json_values},
 )
 messages = st.one_of(

@@ -9,8 +9,8 @@ import urllib.request
 import numpy as np
 import pytest
 import viser.transforms as vtf
-
 from conftest import free_port
+
 from touchteleop.config import load_config
 from touchteleop.inspector import InspectedRuntime, Inspector
 from touchteleop.sim.surfaces import SurfaceGeometry

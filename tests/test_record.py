@@ -8,7 +8,6 @@ import json
 import time
 import urllib.request
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +16,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from touchteleop.client import connect
-from touchteleop.config import Config
-from touchteleop.config import load_config
+from touchteleop.config import Config, load_config
 from touchteleop.record import CHANNELS, Recorder, export_csv, iter_messages
 from touchteleop.record.recorder import quaternion_xyzw
 from touchteleop.runtime import SNAPSHOT_EVERY_STEPS, Runtime

@@ -7,7 +7,6 @@ import json
 import numpy as np
 import pytest
 
-from touchteleop.config import load_config
 from touchteleop.mapping import CameraModel
 from touchteleop.protocol import ProtocolError, StickMsg, parse_client_message
 from touchteleop.tasks.joystick import JoystickIntegrator, apply_deadzone, view_axes_xy

@@ -9,13 +9,11 @@ import numpy as np
 import pytest
 
 from touchteleop.client import connect
-from touchteleop.config import load_config
 from touchteleop.mapping import CameraModel
 from touchteleop.tasks.geometry import ArcPath
 from touchteleop.tasks.joystick import JoystickIntegrator, view_axes_xy
 from touchteleop.tasks.metrics import TaskMetrics
 from touchteleop.tasks.operators import JoystickPilot, TouchPilot, drive_touch
-from touchteleop.tasks.paths import load_tasks
 
 DT_S = 1 / 60  # the operators' send rate
 TOOL_LAG_S = 0.05  # stand-in for the arm: a first-order lag behind the reference

@@ -11,7 +11,12 @@ import pytest
 from touchteleop.config import load_config
 from touchteleop.tasks.geometry import ArcPath, blend_corners
 from touchteleop.tasks.paths import (
-    LawnmowerShape, SinusoidShape, TaskDefinitionError, lawnmower_corners, load_tasks, sinusoid_points,
+    LawnmowerShape,
+    SinusoidShape,
+    TaskDefinitionError,
+    lawnmower_corners,
+    load_tasks,
+    sinusoid_points,
 )
 
 

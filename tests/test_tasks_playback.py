@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from touchteleop.config import load_config
 from touchteleop.tasks.autonomy import Playback
 
 DT_S = 0.001

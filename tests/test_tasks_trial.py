@@ -8,9 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from touchteleop.config import load_config
 from touchteleop.mapping import ReferenceLimiter
-from touchteleop.tasks.paths import load_tasks
 from touchteleop.tasks.trial import ToolSample, Trial, run_trial, save_result
 
 F_TARGET_N = 5.0

@@ -22,8 +22,8 @@ import time
 import numpy as np
 
 from ..client import connect
-from ..mapping import CameraModel
 from ..config import load_config
+from ..mapping import CameraModel
 from .stream import Receiver, _sim_clock, console
 
 SPECTATORS = (1, 5, 20)
@@ -141,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
         "target_met": worst["operator_fps"] >= TARGET_OPERATOR_FPS and worst["rtf"] >= TARGET_RTF,
         "rows": rows,
     }
-    head = f"{'spectators':>10} {'op fps':>7} {'spec fps mean/min':>18} {'rtf':>6} {'p50 ms':>7} {'p95 ms':>7} {'cpu %':>6} {'rss MB':>7}"
+    head = (f"{'spectators':>10} {'op fps':>7} {'spec fps mean/min':>18} {'rtf':>6} {'p50 ms':>7} {'p95 ms':>7} "
+            f"{'cpu %':>6} {'rss MB':>7}")
     print(f"bench load: 1 operator + N spectators, {args.seconds:g} s each ({summary['machine']})")
     print(head)
     for r in rows:

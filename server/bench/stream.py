@@ -48,7 +48,6 @@ except ImportError:  # pragma: no cover - websockets 12
     from websockets import connect as ws_connect  # type: ignore[no-redef]
 
 from ..config import load_config
-from ..protocol import split_frame
 
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720))
 HEADLINE_SIZE = (1280, 720)  # the default camera: headline latency, bytes and rtf target

@@ -56,7 +56,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--axis", type=float, metavar="DEG",
                    help="horizontal axis of the tilt or the cylinder, from world x toward y (default 0)")
     p.add_argument("--radius", type=float, metavar="M", help="cylinder or sphere radius (default 0.2)")
-    p.add_argument("--stiffness", type=float, metavar="N_PER_M", 
+    p.add_argument("--stiffness", type=float, metavar="N_PER_M",
                    help="surface normal stiffness (default 2000)")
     p.add_argument("--friction", type=float, metavar="MU", help="Coulomb friction (default 0.3)")
     p.add_argument("--speed", type=float, default=0.02, metavar="M_PER_S", help="sweep speed (default 0.02)")

@@ -56,7 +56,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..config import Config, load_config
-from ..control.controller import TOOL_DOWN, ControlOutput, Controller, home_configuration
+from ..control.controller import TOOL_DOWN, Controller, ControlOutput, home_configuration
 from ..control.filters import LowPass
 from ..control.hybrid import HybridTorque
 from ..control.limits import TorqueLimiter

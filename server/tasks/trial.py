@@ -13,8 +13,9 @@ With ``driver="operator"`` a person drives touch and joystick trials through the
 
 Scoring starts once the driver reaches the path's start (the approach or the operator's
 lead-in is not scored; a person's trial starts the first time the swab presses on the
-target) and ends when the driver is done, is aborted, or ``tasks.timeout_s`` has passed. ``run_trial`` drives any ``RobotPort`` headless; the runtime can instead call
-``Trial.tick`` from its own control loop.
+target) and ends when the driver is done, is aborted, or ``tasks.timeout_s`` has passed.
+``run_trial`` drives any ``RobotPort`` headless; the runtime can instead call ``Trial.tick``
+from its own control loop.
 """
 
 from __future__ import annotations
