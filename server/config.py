@@ -239,6 +239,9 @@ class AlignConfig(_Section):
         1.0, gt=0.0, description="N; rate_max_deg_s holds up to this normal force, above it the limit grows in proportion (noise ~ 1/F)"
     )
     rate_cap_deg_s: float = Field(30.0, gt=0.0, description="deg/s; the force-scaled rate limit never exceeds this")
+    sliding_integral_1_s2: float = Field(
+        16.0, ge=0.0, description="1/s^2; learning gain of the curvature feed-forward K v_t while sliding (an integral under a steady sweep; sliding_gain^2/4 = critically damped, 0 = off)"
+    )
     deadband_deg: float = Field(0.3, ge=0.0)
     still_speed_m_s: float = Field(0.004, gt=0.0, description="tangential speed below which the tool is still")
     filter_time_constant_s: float = Field(0.05, ge=0.0, description="low-pass of the tilt error")

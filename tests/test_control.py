@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from touchteleop.config import ContactConfig, load_config
-from touchteleop.control.contact import ContactDetector
+from touchteleop.control.contact import ContactDetector, Mode, ModeMachine, Phase
 from touchteleop.control.model import ArmModel
 from touchteleop.control.wrench import ToolCompensation
 from touchteleop.sim.robot import SimRobot
@@ -90,6 +90,26 @@ def test_contact_detector_hysteresis_does_not_chatter() -> None:
     for ti in t[:20]:
         det.update(float(ti), c.threshold_n + 0.1)
     assert det.in_contact  # a clean press does make contact after the dwell
+
+
+def test_alignment_ends_only_after_the_tilt_stays_aligned() -> None:
+    cfg = ContactConfig(align_time_min_s=0.0, align_settle_s=0.2)
+    machine = ModeMachine(cfg, estimate=True)
+    machine.engage(0.0)
+    t = 0.0
+    while machine.phase != Phase.ALIGN:  # press through the dwell
+        t += 0.001
+        machine.update(t, 2.0, 0.0, False)
+    t_align = t
+    for i in range(300):  # one noisy dip below the threshold every 100 ms, 10 ms long
+        t += 0.001
+        machine.update(t, 2.0, 0.0, i % 100 < 10)
+    assert machine.phase == Phase.ALIGN
+    while machine.phase == Phase.ALIGN:
+        t += 0.001
+        machine.update(t, 2.0, 0.0, True)
+    assert machine.mode == Mode.CONTACT and machine.phase == Phase.ESTIMATE
+    assert t - t_align >= 0.3 + cfg.align_settle_s - 0.002
 
 
 def test_flat_contact_holds_target_and_respects_limits() -> None:

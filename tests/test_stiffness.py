@@ -39,3 +39,20 @@ def test_stiffness_recovered_against_the_simulator(stiffness: float) -> None:
     err = abs(ep.controller.estimate.stiffness_n_per_m / stiffness - 1.0)
     assert err <= (0.10 if stiffness <= 10000 else 0.30)
     assert ep.max_torque_rate_nm_s <= cfg.controller.tau_rate_max_nm_s * (1 + 1e-9)
+
+
+def test_damping_at_the_ramp_start_is_not_read_as_stiffness() -> None:
+    """The indentation accelerates at the ramp's start; a damper adds c delta_dot to the force."""
+    k_true, c_damp = 500.0, 45.0  # the 500 N/m plate and its critical damping with 1 kg
+    t = np.arange(0.0, 1.0, 0.005)
+    delta = 0.018 * (t - 0.1 * (1.0 - np.exp(-t / 0.1)))  # settles to 18 mm/s after ~0.2 s
+    rate = 0.018 * (1.0 - np.exp(-t / 0.1))
+    rng = np.random.default_rng(2)
+    est = StiffnessEstimator(EstimatorConfig())
+    for ti, d, v in zip(t, delta, rate):
+        est.add(ti, 1.0 + k_true * d + c_damp * v + rng.normal(0.0, 0.02), d)
+    assert est.estimate(0.02).stiffness_n_per_m == pytest.approx(k_true, rel=0.03)
+    line = StiffnessEstimator(EstimatorConfig(rate_term=False))
+    for ti, d, v in zip(t, delta, rate):
+        line.add(ti, 1.0 + k_true * d + c_damp * v, d)
+    assert line.estimate(0.02).stiffness_n_per_m > 1.05 * k_true  # what the plain line reads

@@ -22,7 +22,12 @@ curved surface under the sweep, with a limit that grows with the normal force F:
 estimate's noise falls as 1 / F, so it is ``rate_max_deg_s`` up to ``rate_force_ref_n`` and
 in proportion to F above, at most ``rate_cap_deg_s`` (the noise-driven turn stays the same,
 and at 5 N the tool can follow a cylinder's normal turning at ~14 deg/s under a 50 mm/s
-sweep). Rotating a_ref about an axis across it keeps the tool's yaw.
+sweep). While sliding the reference also turns at K v_t, with K (rad/m, the surface's
+curvature as seen along the path) learnt from the tilt error, K' = ``sliding_integral`` e
+v_t^T / |v_t|^2, which is an integral of the error (gain ``sliding_integral``, 1/s^2) under a
+steady sweep: the reference follows a curve without the proportional loop's lag rate / gain
+(14 deg/s on R 0.2 m at 50 mm/s: 1.75 deg), and since the feed-forward scales with v_t it
+turns round with the sweep instead of having to be unlearnt. K is kept when still. Rotating a_ref about an axis across it keeps the tool's yaw.
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ class SurfaceAlignment:
         self._wrench = LowPass(cfg.filter_time_constant_s, dt_s)  # (force, moment), world
         self.tilt_rad = 0.0
         self.sliding = False
+        self.turn_per_m = np.zeros((3, 3))  # learnt turn rate per sliding velocity (rad/m, world): curvature
 
     @property
     def axis(self) -> np.ndarray:
@@ -98,10 +104,25 @@ class SurfaceAlignment:
         sin_tilt = float(np.linalg.norm(cross))
         self.tilt_rad = math.asin(min(sin_tilt, 1.0))
         gain = c.sliding_gain_1_s if self.sliding else c.rate_gain_1_s
-        if self.tilt_rad <= math.radians(c.deadband_deg) or gain == 0.0:
+        if gain == 0.0:
             return self.tilt_rad
+        error = cross / sin_tilt * self.tilt_rad if self.tilt_rad > math.radians(c.deadband_deg) else np.zeros(3)
         limit = self.rate_limit_rad_s(f_n) if self.sliding else math.radians(c.rate_max_deg_s)
-        rate = min(gain * self.tilt_rad, limit)
-        omega = cross / sin_tilt * rate
+        feedforward = np.zeros(3)
+        if self.sliding:  # adaptive curvature: the turn rate a curve asks for is K v_t, learnt from the error
+            v = tangential_velocity_w
+            self.turn_per_m += (c.sliding_integral_1_s2 * self.dt_s / float(v @ v)) * np.outer(error, v)
+            feedforward = self.turn_per_m @ v
+            norm = float(np.linalg.norm(feedforward))
+            if norm > limit:
+                self.turn_per_m *= limit / norm
+                feedforward *= limit / norm
+        omega = gain * error + feedforward
+        omega -= float(omega @ self.axis) * self.axis  # about an axis across the tool: no yaw
+        rate = float(np.linalg.norm(omega))
+        if rate == 0.0:
+            return self.tilt_rad
+        if rate > limit:
+            omega *= limit / rate
         self.rot_ref = pin.exp3(omega * self.dt_s) @ self.rot_ref
         return self.tilt_rad
