@@ -214,11 +214,13 @@ class ContactConfig(_Section):
     hold_s: float = Field(0.3, ge=0.0, description="after a loss: hold still this long, then re-approach")
     retract_m: float = Field(0.002, ge=0.0, description="after a loss: back off this far along the normal")
     align_force_n: float = Field(
-        3.0, gt=0.0, description="N; held while aligning at first contact: the normal read from the wrench errs as 1 / F (at 1 N the static error reached 4-5 deg)"
+        3.0, gt=0.0, description="N; held while aligning at first contact: the normal read from the wrench errs "
+        "as 1 / F (at 1 N the static error reached 4-5 deg)"
     )
     align_time_min_s: float = Field(0.3, ge=0.0)
     align_settle_s: float = Field(
-        0.2, ge=0.0, description="s; the tilt error must stay below align.aligned_deg this long (one noisy dip does not end the alignment)"
+        0.2, ge=0.0, description="s; the tilt error must stay below align.aligned_deg this long (one noisy dip "
+        "does not end the alignment)"
     )
     align_time_max_s: float = Field(2.0, gt=0.0)
     profile_ramp_s: float = Field(0.3, gt=0.0, description="target ramp from the estimation end to F*")
@@ -236,11 +238,13 @@ class AlignConfig(_Section):
         10.0, gt=0.0, description="at 1 N the friction-free normal reads ~3 deg of noise per 50 ms: limits noise-driven turns"
     )
     rate_force_ref_n: float = Field(
-        1.0, gt=0.0, description="N; rate_max_deg_s holds up to this normal force, above it the limit grows in proportion (noise ~ 1/F)"
+        1.0, gt=0.0, description="N; rate_max_deg_s holds up to this normal force, above it the limit grows in "
+        "proportion (noise ~ 1/F)"
     )
     rate_cap_deg_s: float = Field(30.0, gt=0.0, description="deg/s; the force-scaled rate limit never exceeds this")
     sliding_integral_1_s2: float = Field(
-        16.0, ge=0.0, description="1/s^2; learning gain of the curvature feed-forward K v_t while sliding (an integral under a steady sweep; sliding_gain^2/4 = critically damped, 0 = off)"
+        16.0, ge=0.0, description="1/s^2; learning gain of the curvature feed-forward K v_t while sliding (an "
+        "integral under a steady sweep; sliding_gain^2/4 = critically damped, 0 = off)"
     )
     deadband_deg: float = Field(0.3, ge=0.0)
     still_speed_m_s: float = Field(0.004, gt=0.0, description="tangential speed below which the tool is still")
@@ -258,7 +262,8 @@ class EstimatorConfig(_Section):
     ramp_s: float = Field(1.0, gt=0.0)
     ramp_hold_max_s: float = Field(0.5, ge=0.0, description="extra time at ramp_end_n if the force lags")
     ramp_settle_s: float = Field(
-        0.1, ge=0.0, description="s; still at ramp_start_n (after coming down from the align force) before the ramp and its samples start"
+        0.1, ge=0.0, description="s; still at ramp_start_n (after coming down from the align force) before the "
+        "ramp and its samples start"
     )
     sample_hz: float = Field(200.0, gt=0.0, le=1000.0, description="paper: 100 Hz")
     bands_n: tuple[float, float, float, float] = (1.0, 3.0, 7.0, 10.0)
@@ -268,7 +273,8 @@ class EstimatorConfig(_Section):
     ransac_noise_factor: float = Field(3.0, gt=0.0, description="inlier threshold = factor x force noise std")
     min_samples: int = Field(8, ge=2, description="per band; fewer and the band is left out")
     rate_term: bool = Field(
-        True, description="fit F = k delta + c delta_dot + b per band (damping and lag at the ramp's start are not read as stiffness)"
+        True, description="fit F = k delta + c delta_dot + b per band (damping and lag at the ramp's start "
+        "are not read as stiffness)"
     )
     seed: int = 0
 

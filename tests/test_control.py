@@ -5,14 +5,13 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from test_control_support import run_until_regulate, sweep
 
 from touchteleop.config import ContactConfig, load_config
 from touchteleop.control.contact import ContactDetector, Mode, ModeMachine, Phase
 from touchteleop.control.model import ArmModel
 from touchteleop.control.wrench import ToolCompensation
 from touchteleop.sim.robot import SimRobot
-
-from test_control_support import new_episode, run_until_regulate, sweep
 
 IDEAL = ["sim.plant_mismatch=false", "sensor.noise_force_n=0", "sensor.noise_torque_nm=0", "sensor.bias=[0,0,0,0,0,0]"]
 

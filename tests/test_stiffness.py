@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_control_support import run_until_regulate
 
 from touchteleop.config import EstimatorConfig, load_config
 from touchteleop.control.stiffness import EstimationError, StiffnessEstimator
-
-from test_control_support import run_until_regulate
 
 
 def test_ransac_with_intercept_ignores_offset_and_outliers() -> None:

@@ -27,7 +27,8 @@ curvature as seen along the path) learnt from the tilt error, K' = ``sliding_int
 v_t^T / |v_t|^2, which is an integral of the error (gain ``sliding_integral``, 1/s^2) under a
 steady sweep: the reference follows a curve without the proportional loop's lag rate / gain
 (14 deg/s on R 0.2 m at 50 mm/s: 1.75 deg), and since the feed-forward scales with v_t it
-turns round with the sweep instead of having to be unlearnt. K is kept when still. Rotating a_ref about an axis across it keeps the tool's yaw.
+turns round with the sweep instead of having to be unlearnt. K is kept when still. Rotating
+a_ref about an axis across it keeps the tool's yaw.
 """
 
 from __future__ import annotations
