@@ -10,11 +10,14 @@ import asyncio
 import contextlib
 import json
 import time
+from collections import deque
 from collections.abc import AsyncIterator
 
 import websockets
 
 from .protocol import PROTOCOL_VERSION, split_frame
+
+FRAME_LOG = 2048  # arrival times kept for latency measurements (about a minute at 30 fps)
 
 
 class ConsoleClient:
@@ -27,6 +30,7 @@ class ConsoleClient:
         self.texts: list[dict] = []
         self.frame_header: dict | None = None
         self.frames = 0
+        self.frame_log: deque[tuple[float, int]] = deque(maxlen=FRAME_LOG)  # (perf_counter s, input seq)
         self.frame_event = asyncio.Event()
         self.seq = 0
         self._tasks: list[asyncio.Task] = []
@@ -75,6 +79,7 @@ class ConsoleClient:
             if isinstance(message, bytes):
                 self.frame_header, _ = split_frame(message)
                 self.frames += 1
+                self.frame_log.append((time.perf_counter(), self.frame_header["seq"]))
                 self.frame_event.set()
                 continue
             msg = json.loads(message)

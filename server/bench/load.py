@@ -86,14 +86,15 @@ async def _operator(c, camera: CameraModel, seconds: float) -> tuple[float, list
         while time.perf_counter() - t0 < seconds:
             angle = n * 0.1
             p = np.array([*(centre + STROKE_RADIUS_M * np.array([math.cos(angle), math.sin(angle)])), ee[2]])
-            seq = await op.pointer("down" if n == 0 else "move", *camera.project(p))
-            sent[seq] = time.perf_counter()
+            t_send = time.perf_counter()
+            sent[await op.pointer("down" if n == 0 else "move", *camera.project(p))] = t_send
             n += 1
             await asyncio.sleep(1.0 / INPUT_HZ)
-            shown = op.frame_header["seq"]
-            for s in [s for s in sent if s <= shown]:
-                latencies.append((time.perf_counter() - sent.pop(s)) * 1e3)
         fps = (op.frames - frames0) / (time.perf_counter() - t0)
+        for seq, t_send in sent.items():  # first frame arriving after the send that reflects it
+            arrival = next((t for t, s in op.frame_log if s >= seq and t >= t_send), None)
+            if arrival is not None:
+                latencies.append((arrival - t_send) * 1e3)
         await op.pointer("up", *camera.project(p))
     return fps, latencies
 
