@@ -145,7 +145,8 @@ class ScreenMappingConfig(_Section):
     c1_mm: float = -110.92
     c2_mm: float = -217.194
     origin_xy_m: tuple[float, float] = Field(
-        (0.5789, 0.3396), description="world point of the formula's (0, 0): puts the screen centre on the workspace centre"
+        (0.5789, 0.3396),
+        description="world point of the formula's (0, 0): puts the screen centre on the workspace centre",
     )
 
     @property
@@ -191,7 +192,9 @@ class ForceConfig(_Section):
     filter_time_constant_s: float = Field(0.01, ge=0.0, description="tau_filter = M_a / B_a")
     k_a_n_per_m: float = Field(0.0, ge=0.0, description="admittance spring; > 0 leaves a steady force error")
     drift_integral_ratio: float = Field(
-        4.0, ge=0.0, description="T_i / tau_force of the integral on the surface's depth drift (4 = critically damped, 0 = off)"
+        4.0,
+        ge=0.0,
+        description="T_i / tau_force of the integral on the surface's depth drift (4 = critically damped, 0 = off)",
     )
     zd_speed_max_m_s: float = Field(0.03, gt=0.0, description="saturation of the admittance reference speed")
     pd_force_max_n: float = Field(20.0, gt=0.0, description="saturation of the inner PD force along the normal")
@@ -205,7 +208,9 @@ class ContactConfig(_Section):
     auto_engage: bool = Field(True, description="start the approach by itself once settled in free mode")
     engage_delay_s: float = Field(0.5, ge=0.0, description="free-mode settling time before auto-engage")
     approach_speed_m_s: float = Field(0.005, gt=0.0, description="impact peak ~ v sqrt(k m): keep it slow")
-    lift_speed_m_s: float = Field(0.03, gt=0.0, description="leaving the surface (release, e-stop): ramps the force off fast")
+    lift_speed_m_s: float = Field(
+        0.03, gt=0.0, description="leaving the surface (release, e-stop): ramps the force off fast"
+    )
     approach_travel_max_m: float = Field(0.05, gt=0.0, description="give up (back to free) past this")
     threshold_n: float = Field(0.8, gt=0.0, description="F_th: contact when the force exceeds it")
     release_n: float = Field(0.3, ge=0.0, description="contact lost below it (hysteresis)")
@@ -235,7 +240,9 @@ class AlignConfig(_Section):
     rate_gain_1_s: float = Field(8.0, gt=0.0, description="tilt rate per radian of tilt error while still")
     sliding_gain_1_s: float = Field(8.0, ge=0.0, description="the same while sliding (0 = hold)")
     rate_max_deg_s: float = Field(
-        10.0, gt=0.0, description="at 1 N the friction-free normal reads ~3 deg of noise per 50 ms: limits noise-driven turns"
+        10.0,
+        gt=0.0,
+        description="at 1 N the friction-free normal reads ~3 deg of noise per 50 ms: limits noise-driven turns",
     )
     rate_force_ref_n: float = Field(
         1.0, gt=0.0, description="N; rate_max_deg_s holds up to this normal force, above it the limit grows in "

@@ -6,12 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from test_control_support import run_until_regulate
 
 from touchteleop.config import SurfaceConfig, load_config
 from touchteleop.sim.scene import build_scene
 from touchteleop.sim.surfaces import SurfaceGeometry
-
-from test_control_support import run_until_regulate
 
 
 def test_incline_normal_and_height() -> None:
