@@ -76,7 +76,7 @@ def test_autonomous_trial_runs_to_the_end_and_is_saved(console):
             await client.take_control()
             await client.wait_for(lambda: (client.frame_header or {}).get("state", {}).get("phase") == "regulate", 30)
             status, body = post(console, "/api/trial/start", {"task": "short", "mode": "autonomous"})
-            assert status == 200 and body["trial"]["status"] in ("waiting", "running")
+            assert status == 200 and body["trial"]["status"] in ("waiting", "approach", "running")
             assert post(console, "/api/trial/start", {"task": "short", "mode": "touch"})[1]["error"] == "trial_running"
             await client.pointer("down", 0.5, 0.5)  # the operator's touch may not fight the playback
             await client.wait_for(lambda: any(e["code"] == "trial_autonomous" for e in client.errors), 5)
