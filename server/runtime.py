@@ -28,7 +28,6 @@ from .config import Config
 from .control.contact import Mode, Phase
 from .control.controller import Controller, ControlOutput, home_configuration
 from .control.model import ArmModel
-from .control.wrench import ToolCompensation
 from .mapping import InputMapper, MappedInput, ReferenceLimiter
 from .protocol import PROTOCOL_VERSION, PointerMsg, StickMsg, frame_message
 from .record import Recorder
@@ -63,7 +62,6 @@ class Runtime:
         q0 = home_configuration(cfg, self.arm)
         self.robot = SimRobot(cfg, q0)
         self.controller = Controller(cfg, self.arm, q0)
-        self.compensation = ToolCompensation(cfg)
         self.mapper = InputMapper(cfg)
         tip0 = self.arm.tip_pose(q0).translation
         self.limiter = ReferenceLimiter(cfg.mapping, tip0[:2])
@@ -283,12 +281,11 @@ class Runtime:
 
     def _publish_snapshot(self, state, tip_pos: np.ndarray, ref: np.ndarray, tau: np.ndarray | None = None,
                           out: ControlOutput | None = None) -> None:
-        if out is not None and out.wrench_tool is not None:  # the controller's tared, filtered reading
+        # The controller's tared, filtered reading; zero before its first step (it is untared then).
+        if out is not None and out.wrench_tool is not None:
             wrench, normal_force = out.wrench_tool, out.normal_force_n
         else:
-            rot = self.arm.sensor_rotation(state.q_rad)
-            wrench = self.compensation.contact_wrench(state.wrench_sensor, rot)
-            normal_force = float(wrench[2])
+            wrench, normal_force = np.zeros(6), 0.0
         control = _control_fields(out)
         now = time.perf_counter()
         self._rtf_window.append((now, state.t_s))
