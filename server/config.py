@@ -177,16 +177,12 @@ class FtConfig(_Section):
 
 
 class LoopConfig(_Section):
-    """The 1 kHz loop's process (``touchteleop.robot.process``)."""
+    """The 1 kHz loop's process, on every backend when served (``touchteleop.robot.process``)."""
 
     cpus: tuple[int, ...] = Field((), description="pin the loop process to these CPUs (empty: leave it to the OS)")
     rt_priority: int = Field(0, ge=0, le=99, description="SCHED_FIFO priority of the loop process (0: normal)")
     max_catchup_steps: int = Field(50, ge=1, description="simulator: past this many periods behind, drop wall time")
     start_timeout_s: float = Field(60.0, gt=0.0, description="connecting, the sensor's first sample, the model")
-    sim_in_process: bool = Field(
-        False, description="run the simulated arm's loop in a process of its own too, as a real arm's always does "
-        "(off: in the console's physics thread)"
-    )
 
 
 class StandinConfig(_Section):

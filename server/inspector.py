@@ -38,7 +38,6 @@ from .config import Config
 from .protocol import InspectorLink, PublicConfig
 from .robot.panda_description import panda_urdf_xml
 from .runtime import Runtime
-from .runtime.pacing import WallClockPacer
 from .sim.surfaces import UP, SurfaceGeometry
 
 log = logging.getLogger("touchteleop.inspector")
@@ -256,15 +255,16 @@ def _announce(cfg: Config, inspector: Inspector) -> None:
 
 
 def run_standalone(cfg: Config, attend: bool) -> int:
-    """A headless runtime ticked in real time (no renderer, no web console) with its inspector,
-    until Ctrl-C. With ``attend`` the caller counts as a present operator, so the robot
-    approaches and presses; otherwise it stays released, hovering."""
+    """The arm's loop in its own process, as the console runs it, with its inspector and no
+    renderer or web console, until Ctrl-C. With ``attend`` the caller counts as a present
+    operator that asked to press (beating as a page does), so the robot approaches and presses;
+    otherwise it stays released, hovering."""
     runtime = Runtime(cfg)
     inspector = Inspector(runtime, cfg)
+    runtime.start(render=False)
     inspector.start()
     _announce(cfg, inspector)
     signal.signal(signal.SIGTERM, _interrupt)  # a service manager's stop is a clean stop too
-    pacer = WallClockPacer(runtime.dt_s)
     if attend:  # asking for --attend is the ask to press
         runtime.supervisor.operator_seen(time.monotonic())
         runtime.supervisor.allow_contact("inspect --attend")
@@ -272,15 +272,12 @@ def run_standalone(cfg: Config, attend: bool) -> int:
         while True:
             if attend:
                 runtime.attend()
-            due = pacer.due()
-            if due:
-                runtime.step(due)
-            else:
-                pacer.sleep()
+            time.sleep(cfg.safety.heartbeat_period_s)
     except KeyboardInterrupt:
         return 0
     finally:
         inspector.stop()
+        runtime.stop()
 
 
 def _interrupt(signum: int, frame: object) -> None:

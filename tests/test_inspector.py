@@ -24,7 +24,7 @@ ARM_LINKS = [f"arm/panda_link{i}" for i in range(8)] + ["arm/panda_hand"]
 @pytest.mark.timeout(120)
 def test_inspector_scene_follows_the_runtime_and_stops() -> None:
     cfg = load_config(overrides=[f"inspector.port={free_port()}"])
-    runtime = InspectedRuntime(cfg)
+    runtime = InspectedRuntime(cfg, headless=True)
     wait_for_contact(runtime, cfg.tasks.contact_wait_s)
     inspector = Inspector(runtime, cfg)
     runtime.inspector_url = inspector.url

@@ -65,7 +65,7 @@ def test_the_estop_latches_over_presence_until_rearmed():
 
 @pytest.fixture
 def runtime():
-    return Runtime(load_config(None, ["record.trials=false"]))
+    return Runtime(load_config(None, ["record.trials=false"]), headless=True)
 
 
 def test_the_mode_reads_estop_while_the_estop_is_pressed(runtime):

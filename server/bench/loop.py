@@ -1,11 +1,12 @@
 """``touchteleop bench loop``: the 1 kHz loop's period, idle and with the console streaming to 20 spectators.
 
-One console in a subprocess, its arm's loop in a process of its own (the simulated arm too:
-``loop.sim_in_process`` is set here; a real arm or the stand-in with ``--set robot.kind=fr3
-...``). For ``--seconds`` it idles (the operator present, the tool pressing), then as long
-again with 20 spectators receiving every frame; after each phase the loop's own ring of
-wall-clock period lengths is read (``GET /api/loop``): p50, p99, max and the periods longer
-than ``robot.late_tick_s``. Side by side, one run, one machine: the load average is printed.
+One console in a subprocess (``touchteleop serve`` as a user runs it), its arm's loop in a
+process of its own (the embedded simulator by default; a real arm or the stand-in with ``--set
+robot.kind=fr3 ...``). For ``--seconds`` it idles (the operator present and asking to press,
+the tool pressing), then as long again with 20 spectators receiving every frame; after each
+phase the loop's own ring of wall-clock period lengths is read (``GET /api/loop``): p50, p99,
+max and the periods longer than ``robot.late_tick_s``. Side by side, one run, one machine: the
+load average is printed.
 """
 
 from __future__ import annotations
@@ -41,13 +42,13 @@ async def _phase(c, n_spectators: int, seconds: float) -> dict:
 async def _measure(c, seconds: float) -> list[dict]:
     async with connect(c.ws_url, None) as operator:
         await operator.take_control()
+        await operator.press()  # taking control alone does not press: the operator asks
         await asyncio.sleep(WARMUP_S)
         return [await _phase(c, 0, seconds), await _phase(c, SPECTATORS, seconds)]
 
 
 def run(args: argparse.Namespace) -> int:
-    sets = ["loop.sim_in_process=true", *(args.set or [])]
-    with launch(*sets, config_path=args.config, start_timeout_s=SERVER_START_S) as c:
+    with launch(*(args.set or []), config_path=args.config, start_timeout_s=SERVER_START_S) as c:
         rows = asyncio.run(_measure(c, args.seconds))
     machine = f"{platform.machine()}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}"
     print(f"bench loop: the control loop's period in its own process, {args.seconds:g} s per phase ({machine})")

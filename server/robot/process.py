@@ -3,8 +3,9 @@
 pylibfranka holds the GIL while it waits in ``readOnce``; with any busy thread beside it the
 worst period went from 20 ms to 90 ms (measured), and 20 late packets in a row stop a real arm.
 So the loop gets a process to itself: the backend, the wrist sensor, the reference limiter,
-the controller (``RobotLoop``), nothing else. It talks to the console through the mailboxes
-(``mailbox``): the state out every period, the target and the commands in. In the loop:
+the controller (``RobotLoop``), nothing else. It talks to the console through shared memory (``mailbox``):
+the state out every ``STATE_EVERY_TICKS`` periods, in order, the target and the commands in. In
+the loop:
 
 * garbage collection frozen (everything allocated at start-up moved out of the collector's
   sight, the collector off: the loop's per-period arrays are freed by reference counting);
@@ -13,8 +14,10 @@ the controller (``RobotLoop``), nothing else. It talks to the console through th
 * libfranka's own real-time check (``robot.realtime``) on for real hardware.
 
 Pacing: a real arm paces the loop itself (``read`` waits for its next state); the simulator
-is paced here to the wall clock, catching up at most ``loop.max_catchup_steps`` at a time.
-Every period's wall-clock length goes into a ring (``periods``) that ``bench loop`` reads.
+is paced here to the wall clock, catching up at most ``loop.max_catchup_steps`` at a time, and
+its link counters (ticks, late ticks, the worst period: ``/metrics``) are those wall-clock
+periods. Every period's wall-clock length goes into a ring (``periods``) that ``GET /api/loop``
+and ``bench loop`` read.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ import numpy as np
 
 from ..config import Config
 from .interface import RobotFault
-from .mailbox import COMMAND, FAULT_KINDS, MODES, PHASES, STATE, FaultText, Mailbox
+from .mailbox import COMMAND, FAULT_KINDS, MODES, PHASES, STATE, STATE_EVERY_TICKS, FaultText, Mailbox, StateRing
 
 log = logging.getLogger("touchteleop.robot.loop")
 PERIOD_RING = 1 << 16
@@ -79,13 +82,14 @@ def _tune_process(cfg: Config) -> list[str]:
 
 
 class LoopWriter:
-    """Fills the state block from one period's state and output, in place."""
+    """Fills the state block from one period's state and output, in place, and appends it to the ring."""
 
-    def __init__(self, box: Mailbox) -> None:
-        self.box = box
+    def __init__(self, ring: StateRing) -> None:
+        self.ring = ring
         self.values = np.zeros(STATE.size)
 
-    def publish(self, loop, state, out, stats, true_force_n: float) -> None:
+    def publish(self, loop, state, out, stats, sim) -> None:
+        """``sim``: the simulated arm, whose ground truth goes along (None on a real arm: NaN)."""
         v, s = self.values, STATE
         if state is not None:
             v[s["t"]] = state.t_s
@@ -108,17 +112,21 @@ class LoopWriter:
             v[s["gains"]] = dataclasses.astuple(g) if g is not None else np.nan
             v[s["axis"]] = out.pressing_axis if out.pressing_axis is not None else (0.0, 0.0, -1.0)
             v[s["tilt_deg"]] = out.tilt_deg
+        if loop.controller is not None:
+            v[s["hold_xy"]] = loop.controller.reference.position_xy_m
         v[s["ready"]] = loop.ready
         v[s["fault_kind"]] = FAULT_KINDS.index(loop.fault.kind) if loop.fault is not None else -1
         v[s["ticks"]] = stats.ticks
         v[s["late_ticks"]] = stats.late_ticks
         v[s["success_rate"]] = stats.success_rate
         v[s["worst_period_s"]] = stats.worst_period_s
-        v[s["true_force_n"]] = true_force_n
-        self.box.write(v)
+        v[s["true_force_n"]] = sim.true_contact_force_n() if sim is not None else np.nan
+        v[s["true_surface_depth_m"]] = sim.true_surface_displacement_m() if sim is not None else np.nan
+        self.ring.write(v)
 
 
-def loop_main(cfg_json: str, state_box: Mailbox, command_box: Mailbox, fault_text: FaultText, periods, conn) -> None:
+def loop_main(cfg_json: str, state_ring: StateRing, command_box: Mailbox, fault_text: FaultText, periods,
+              conn) -> None:
     """The loop process: build, report ready (or the error), then run until told to stop."""
     cfg = Config.model_validate_json(cfg_json)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
@@ -142,21 +150,21 @@ def loop_main(cfg_json: str, state_box: Mailbox, command_box: Mailbox, fault_tex
     gc.freeze()
     gc.disable()
     try:
-        _run(cfg, robot, loop, start_xy_m, state_box, command_box, fault_text, periods)
+        _run(cfg, robot, loop, start_xy_m, state_ring, command_box, fault_text, periods)
     finally:
         robot.close()
 
 
-def _run(cfg: Config, robot, loop, start_xy_m: np.ndarray, state_box: Mailbox, command_box: Mailbox,
+def _run(cfg: Config, robot, loop, start_xy_m: np.ndarray, state_ring: StateRing, command_box: Mailbox,
          fault_text: FaultText, periods) -> None:
-    writer = LoopWriter(state_box)
+    writer = LoopWriter(state_ring)
     dt = cfg.sim.timestep_s
     paced_here = cfg.robot.kind == "sim"
     ring = np.frombuffer(periods, dtype=np.float64)
     target = start_xy_m.copy()  # the controller's own limiter takes it from the tool at bounded speed
     engaged, rearms, n = False, 0.0, 0
     fault, faults = None, 0
-    true_force = getattr(robot, "true_contact_force_n", None)
+    sim = robot if paced_here else None  # the simulated arm: its ground truth goes to the console
     t0 = last = time.perf_counter()
     while True:
         cmd = command_box.read()
@@ -181,11 +189,14 @@ def _run(cfg: Config, robot, loop, start_xy_m: np.ndarray, state_box: Mailbox, c
                 time.sleep(due - now)
             elif now - due > cfg.loop.max_catchup_steps * dt:
                 t0 += now - due  # fell too far behind: drop the wall time instead of spiralling
+        publish = n % STATE_EVERY_TICKS == 0  # periods 0, 5, 10, ...: the state each one read
         state, out = loop.tick(target)
         if state is None:
             time.sleep(dt)  # the arm is stopped: wait for the re-arm without spinning
         now = time.perf_counter()
         ring[n % PERIOD_RING] = now - last
+        if paced_here:
+            _count_period(robot.stats, now - last, cfg.robot.late_tick_s)
         last = now
         n += 1
         if loop.fault is not fault:  # a new fault (or a new refusal): its text first, then its count
@@ -193,9 +204,18 @@ def _run(cfg: Config, robot, loop, start_xy_m: np.ndarray, state_box: Mailbox, c
             if fault is not None:
                 fault_text.write(fault.message)
                 faults += 1
-        writer.values[STATE["fault_count"]] = faults
-        writer.values[STATE["loop_n"]] = n
-        writer.publish(loop, state, out, robot.stats, true_force() if true_force is not None else np.nan)
+        if publish:
+            writer.values[STATE["fault_count"]] = faults
+            writer.values[STATE["loop_n"]] = n
+            writer.values[STATE["wall_s"]] = now
+            writer.publish(loop, state, out, robot.stats, sim)
+
+
+def _count_period(stats, period_s: float, late_s: float) -> None:
+    """The simulated arm's link health is its wall-clock period (a real arm's library counts its own)."""
+    stats.ticks += 1
+    stats.late_ticks += period_s > late_s
+    stats.worst_period_s = max(stats.worst_period_s, period_s)
 
 
 class ArmProcess:
@@ -204,7 +224,7 @@ class ArmProcess:
     def __init__(self, cfg: Config) -> None:
         self.cfg = cfg
         ctx = mp.get_context("spawn")
-        self.state_box = Mailbox(STATE, ctx)
+        self.state_ring = StateRing(STATE, ctx=ctx)
         self.command_box = Mailbox(COMMAND, ctx)
         self.fault_text = FaultText.create(ctx)
         self.periods = ctx.RawArray("d", PERIOD_RING)
@@ -212,7 +232,7 @@ class ArmProcess:
         self._rearms = 0
         recv, send = ctx.Pipe(duplex=False)
         self.proc = ctx.Process(target=loop_main, name="control-loop", daemon=True,
-                                args=(cfg.model_dump_json(), self.state_box, self.command_box, self.fault_text,
+                                args=(cfg.model_dump_json(), self.state_ring, self.command_box, self.fault_text,
                                       self.periods, send))
         self.proc.start()
         send.close()
@@ -242,7 +262,17 @@ class ArmProcess:
         self._rearms += 1
 
     def read(self) -> np.ndarray | None:
-        return self.state_box.read()
+        """The newest state block (None before the first)."""
+        return self.state_ring.latest()
+
+    def read_new(self) -> np.ndarray:
+        """Every state block since the last call, oldest first (rows of a reused buffer)."""
+        return self.state_ring.read_new()
+
+    @property
+    def dropped(self) -> int:
+        """State blocks the console was too late for (the ring had moved on)."""
+        return self.state_ring.dropped
 
     def timing(self, periods_done: int, window_s: float) -> dict:
         """Wall-clock period statistics over the last ``window_s`` (ms), from the loop's own ring."""
@@ -251,10 +281,11 @@ class ArmProcess:
         last = ring[np.arange(periods_done - n, periods_done) % PERIOD_RING]
         within = np.cumsum(last[::-1]) <= window_s  # the periods that ended in the last window_s
         ms = last[::-1][within] * 1e3
+        seen = {"pid": self.proc.pid, "states_dropped": self.dropped, "periods": int(ms.size)}
         if ms.size < 2:
-            return {"periods": int(ms.size)}
+            return seen
         late_ms = self.cfg.robot.late_tick_s * 1e3
-        return {"periods": int(ms.size), "p50_ms": round(float(np.percentile(ms, 50)), 3),
+        return seen | {"p50_ms": round(float(np.percentile(ms, 50)), 3),
                 "p99_ms": round(float(np.percentile(ms, 99)), 3), "max_ms": round(float(ms.max()), 3),
                 "late": int((ms > late_ms).sum()), "late_ms": late_ms}
 

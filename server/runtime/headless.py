@@ -11,7 +11,7 @@ from .runtime import Runtime
 def headless_trial(cfg: Config, task: str, mode: TrialMode | str, seed: int | None = None) -> dict:
     """A headless runtime (no threads, no renderer, as fast as it computes), the scripted driver, the
     saved record; recorded only with ``record.headless_trials``."""
-    runtime = Runtime(cfg)
+    runtime = Runtime(cfg, headless=True)
     runtime.recorder.record_trials = cfg.record.headless_trials
     try:
         return run_headless(runtime, task, mode, cfg.tasks.contact_wait_s, seed)

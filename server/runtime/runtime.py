@@ -1,32 +1,37 @@
-"""The Runtime: owns the robot and the controller, runs the control loop, publishes the state.
+"""The Runtime: owns the robot and the controller, follows the control loop, publishes the state.
 
-* The control loop: 1 kHz of simulated time, paced to the wall clock, in a thread (``start``);
-  or headless (``step``): no threads and no renderer, as fast as it computes, for command-line
-  trials and tests.
-* Every ``SNAPSHOT_EVERY_STEPS`` ticks it supervises (``safety.Supervisor``) and fills the next
-  state snapshot in place (``snapshot``); the frame source draws it (the render process,
-  ``render``) or sees it (a real camera, ``camera_feed``, by ``camera.source``), encodes each frame
-  once per codec in use (the clients' and the recorder's), and each frame goes to ``frame_sink``
-  (the web layer's fan-out) with the state it shows. An accepted pointer input wakes the renderer
-  once the snapshot carrying it is published, so its frame need not wait for the next fixed slot
-  (``render.on_input``, at most ``render.max_fps``). The camera model (``camera.model``: the sim
-  camera's, or a calibration file's) maps touches and is served.
+Two ways to run, chosen when it is built:
+
+* served (``start``: the web console, the inspector): the arm's 1 kHz loop, controller and
+  robot together, runs in a process of its own on every backend, the embedded simulator
+  included (``robot.process``: pylibfranka holds the GIL while it waits for the arm, and a busy
+  console beside the loop, the web server's event loop and the frame fan-out, would stretch
+  its periods and be stretched by it). The runtime talks to it through shared memory
+  (``robot.twin.ArmTwin``): the command mailbox (target x-y, engaged, the re-arm count)
+  written at the snapshot rate, and the ring of state blocks (``RobotState``,
+  ``ControlOutput``, where the limited reference is, the simulator's ground truth, the loop's
+  wall clock), every one of which ``_follow_loop`` takes in order, 200 Hz of the arm's time:
+  supervision, the trial slot, the stick, the snapshot. The safety rules are applied here, on
+  this side, exactly as headless; only engaging (and the target) crosses to the loop. A fault
+  of the arm or its sensor shows as mode ``fault`` with the robot's own text; the operator's
+  re-arm (``Supervisor.rearms``) runs its recovery.
+* headless (``headless=True``, ``step``): the simulator and the controller in this process, no
+  threads and no renderer, as fast as it computes and deterministic, for command-line trials
+  (``check task``, ``study simulate``) and the tests that step it; every
+  ``SNAPSHOT_EVERY_STEPS`` ticks it supervises and publishes, and the trial slot and the stick
+  tick every period.
+
+Each snapshot is filled in place (``snapshot``); the frame source draws it (the render process,
+``render``) or sees it (a real camera, ``camera_feed``, by ``camera.source``), encodes each frame
+once per codec in use (the clients' and the recorder's), and each frame goes to ``frame_sink``
+(the web layer's fan-out) with the state it shows. An accepted pointer input wakes the renderer
+once the snapshot carrying it is published, so its frame need not wait for the next fixed slot
+(``render.on_input``, at most ``render.max_fps``). The camera model (``camera.model``: the sim
+camera's, or a calibration file's) maps touches and is served.
 
 Data flows one way: input (``inputs``) -> mapping -> target -> controller (its reference
 limiter, ``control.reference``, then the force loop) -> robot -> state snapshot -> frames. The
-stick and an autonomous trial (``trials``) write the same target as the pointer, from inside the
-control loop.
-
-A real arm (``robot.kind`` fr3 or panda; the simulator too with ``loop.sim_in_process``) runs
-its 1 kHz loop, controller and robot together, in a process of its own (``robot.process``:
-pylibfranka holds the GIL while it waits for the arm). The runtime talks to it through two
-shared-memory mailboxes: the command one (target x-y, engaged, the re-arm count) written at the
-snapshot rate, the state one (``RobotState`` and ``ControlOutput`` of the last period) read at
-it (``robot.twin.ArmTwin``). The trial slot, the stick and the snapshot then tick at the
-snapshot rate on this side (``_follow_loop``); the view draws our model at the arm's measured
-joints. A fault of the arm or its sensor shows as mode ``fault`` with the robot's own text;
-the operator's re-arm (``Supervisor.rearms``) runs its recovery. Nothing above the runtime
-changes.
+stick and an autonomous trial (``trials``) write the same target as the pointer.
 """
 
 from __future__ import annotations
@@ -65,7 +70,9 @@ from ..protocol import (
 )
 from ..record import Recorder
 from ..robot.interface import RobotState
+from ..robot.mailbox import STATE_EVERY_TICKS
 from ..robot.panda_description import ARM_JOINTS
+from ..robot.twin import ArmTwin
 from ..safety import SafetyMode, Supervisor
 from ..sim.robot import SimRobot
 from ..sim.scene import build_scene
@@ -75,13 +82,12 @@ from ..video.encoder import EncodedFrame
 from ..video.pipeline import VideoControl
 from .camera_feed import CameraFeed
 from .inputs import OperatorInput
-from .pacing import WallClockPacer
 from .render import RenderProcess
 from .snapshot import RealTimeFactor, SnapshotRing, StateSnapshot
 
 log = logging.getLogger("touchteleop.runtime")
 
-SNAPSHOT_EVERY_STEPS = 5  # 200 Hz state snapshots for the renderer and the API
+SNAPSHOT_EVERY_STEPS = STATE_EVERY_TICKS  # 200 Hz state snapshots for the renderer and the API, as the loop sends
 SNAPSHOT_RING = 256
 RTF_WINDOW = 200  # snapshots the real-time factor is measured over (1 s)
 FPS_WINDOW = 120  # frames the frame rate is measured over
@@ -92,26 +98,30 @@ FrameSink = Callable[[int, dict[str, tuple[bytes, bool]]], None]  # frame id, co
 
 
 class Runtime:
-    """The robot, its controller and their loops; the web layer and the CLI drive it."""
+    """The robot, its controller and their loops; the web layer and the CLI drive it.
 
-    def __init__(self, cfg: Config) -> None:
+    ``headless``: the simulator and the controller here, stepped by the caller (``step``);
+    otherwise the arm's loop process is started now (a ValueError says why it cannot be) and
+    ``start`` follows it."""
+
+    def __init__(self, cfg: Config, headless: bool = False) -> None:
         self.cfg = cfg
         self.dt_s = cfg.sim.timestep_s
+        self.headless = headless
         self.arm = ArmModel(cfg)
         q0 = home_configuration(cfg, self.arm)
-        self.remote = cfg.robot.kind != "sim" or cfg.loop.sim_in_process
-        if self.remote:
-            from ..robot.twin import ArmTwin
-
-            self.robot = ArmTwin(cfg, build_scene(cfg))  # starts the loop process (ValueError: why not)
-            self.controller: Controller | None = None
+        tip0 = self.arm.tip_pose(q0).translation
+        source = SourceSpec.parse(cfg.camera.source)  # a bad source is refused before a process starts
+        if headless:
+            if cfg.robot.kind != "sim":
+                raise ValueError("a headless runtime runs the embedded simulator only (robot.kind=sim)")
+            self.robot: SimRobot | ArmTwin = SimRobot(cfg, q0)
+            self.controller: Controller | None = Controller(cfg, self.arm, q0)
         else:
-            self.robot = SimRobot(cfg, q0)
-            self.controller = Controller(cfg, self.arm, q0)
-        source = SourceSpec.parse(cfg.camera.source)
+            self.robot = ArmTwin(cfg, build_scene(cfg), tip0[:2])
+            self.controller = None
         self.camera = camera_model(cfg)
         self.mapper = InputMapper(cfg, self.camera)
-        tip0 = self.arm.tip_pose(q0).translation
         self.supervisor = Supervisor(cfg.safety)
         self.safety = SafetyMode.RELEASED  # no operator yet: never pressing unattended
         self._engaged = False
@@ -125,6 +135,7 @@ class Runtime:
         self.frame_sink: FrameSink | None = None  # set by the web layer; frames are dropped without one
         self._steps = 0
         self._sim_t_s = 0.0
+        self._followed_t_s = 0.0  # the arm's time at the state block followed last
         self._regulating = False
         self._ring = SnapshotRing(SNAPSHOT_RING, self.robot.n_joints)
         self._rtf = RealTimeFactor(RTF_WINDOW)
@@ -149,21 +160,24 @@ class Runtime:
         public = self.public_config().model_dump(mode="json")
         view = {k: v for k, v in public.items() if k in REPLAY_VIEW} | {"tasks": self.trials.overlays()}
         self.recorder = Recorder(cfg.record, list(ARM_JOINTS), size, view)
-        first = RobotState(0.0, q0.copy(), np.zeros(len(q0)), np.zeros(6)) if self.remote else self.robot.read()
+        first = self.robot.read() if headless else RobotState(0.0, q0.copy(), np.zeros(len(q0)), np.zeros(6))
         self._publish_snapshot(first, tip0, tip0, None)
 
     # ----- lifecycle -------------------------------------------------------------------
-    def start(self) -> None:
-        loop = self._follow_loop if self.remote else self._control_loop
-        self._thread = threading.Thread(target=loop, name="physics", daemon=True)
+    def start(self, render: bool = True) -> None:
+        """Follow the arm's loop process, and show it (unless ``render`` is False: no view wanted)."""
+        if self.headless:
+            raise RuntimeError("a headless runtime is stepped (step), not started")
+        self._thread = threading.Thread(target=self._follow_loop, name="follow-loop", daemon=True)
         self._thread.start()
-        self.render.start()
+        if render:
+            self.render.start()
 
     def stop(self) -> None:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=JOIN_TIMEOUT_S)
-        if self.remote:
+        if not self.headless:
             self.robot.close()
         self.render.stop()
         self.recorder.close()
@@ -190,8 +204,8 @@ class Runtime:
         self.inputs.release(client_id)
 
     def attend(self) -> None:
-        """Headless callers: count as a present operator now, one that asks the robot to press (the web
-        layer has its own verbs)."""
+        """Callers without a page (``inspect --attend``, headless runs): count as a present operator
+        now, one that asks the robot to press (the web layer has its own verbs)."""
         self.supervisor.operator_seen(time.monotonic())
         self.supervisor.allow_contact("the headless caller")
 
@@ -208,21 +222,21 @@ class Runtime:
 
     @property
     def fault(self) -> str | None:
-        """The arm's or its sensor's fault, in the robot's words (None: none, or the in-thread simulator)."""
-        return self.robot.fault if self.remote else None
+        """The arm's or its sensor's fault, in the robot's words (None: none, or headless)."""
+        return None if self.headless else self.robot.fault
 
     def link_gauges(self) -> dict[str, float]:
-        """The control link's health for /metrics (where the loop runs in a process of its own)."""
-        if not self.remote:
+        """The control link's health for /metrics (none headless: no loop of its own)."""
+        if self.headless:
             return {}
         link = self.robot.link
         return {"control_command_success_rate": link["success_rate"], "control_ticks_total": link["ticks"],
                 "control_late_ticks_total": link["late_ticks"], "control_worst_period_seconds": link["worst_period_s"],
-                "robot_fault": int(self.robot.fault is not None)}
+                "control_states_dropped_total": self.robot.dropped, "robot_fault": int(self.robot.fault is not None)}
 
     def loop_timing(self, window_s: float) -> dict:
-        """The 1 kHz loop's wall-clock period statistics (only where it runs in a process of its own)."""
-        return self.robot.timing(window_s) if self.remote else {"periods": 0, "in_process": False}
+        """The 1 kHz loop's wall-clock period statistics and its process id (none headless: it is not paced)."""
+        return {"pid": None, "periods": 0} if self.headless else self.robot.timing(window_s)
 
     @property
     def sim_time_s(self) -> float:
@@ -308,22 +322,11 @@ class Runtime:
 
     # ----- the control loop --------------------------------------------------------------
     def step(self, ticks: int) -> None:
-        """Headless: run control ticks now, as fast as they compute (never with ``start``)."""
-        if self._thread is not None:
-            raise RuntimeError("the runtime's own loop is running: headless steps would race it")
-        if self.remote:
-            raise ValueError("headless steps run the embedded simulator only (robot.kind=sim)")
+        """Headless: run control ticks now, as fast as they compute."""
+        if not self.headless:
+            raise RuntimeError("the arm's loop runs in its own process: only a headless runtime is stepped")
         for _ in range(ticks):
             self._tick()
-
-    def _control_loop(self) -> None:
-        pacer = WallClockPacer(self.dt_s)
-        while not self._stop.is_set():
-            due = pacer.due()
-            if due == 0:
-                pacer.sleep()
-            for _ in range(due):
-                self._tick()
 
     def _tick(self) -> None:
         sample = self._steps % SNAPSHOT_EVERY_STEPS == 0
@@ -334,29 +337,34 @@ class Runtime:
         out = self.controller.step(state, self.inputs.target_xy_m)
         self.robot.command(out.tau_nm)
         self.robot.advance()
-        self._drive(state.t_s, out)
+        self._drive(state.t_s, out, self.dt_s)
         if sample:
             self._publish_snapshot(state, out.tip_pos_m, out.ref_pos_m, out)
 
     def _follow_loop(self) -> None:
-        """The loop runs in its own process: follow it at the snapshot rate (see the module docstring)."""
-        period = SNAPSHOT_EVERY_STEPS * self.dt_s
-        while not self._stop.wait(period):
-            got = self.robot.poll()
-            if got is None:
-                continue
-            state, out = got
-            self._supervise(state.t_s)
+        """The loop runs in its own process: every SNAPSHOT_EVERY_STEPS periods of wall time, take
+        each state block it wrote since, then send it the target and whether it may press."""
+        period_s = SNAPSHOT_EVERY_STEPS * self.dt_s
+        wake_s = time.perf_counter()
+        while not self._stop.wait(max(0.0, wake_s - time.perf_counter())):
+            wake_s = max(wake_s + period_s, time.perf_counter())  # on a deadline; a late wake-up is not caught up
+            for state, out in self.robot.poll():
+                self._follow(state, out)
             if self.supervisor.rearms != self._rearms_seen:
                 self._rearms_seen = self.supervisor.rearms
                 self.robot.rearm()
-            if out is not None:
-                self._drive(state.t_s, out, period)
-            if self.fault is not None or out is None:  # faulted, or moving home: the target stays at the tool
-                self.inputs.hold(self.tip_xy_m)
             self.robot.send(self.inputs.target_xy_m, self._engaged and self.fault is None)
-            tip = out.tip_pos_m if out is not None else self.arm.tip_pose(state.q_rad).translation
-            self._publish_snapshot(state, tip, out.ref_pos_m if out is not None else tip, out)
+
+    def _follow(self, state: RobotState, out: ControlOutput | None) -> None:
+        """One state block of the loop process, as ``_tick`` handles a sampled period headless."""
+        dt_s, self._followed_t_s = state.t_s - self._followed_t_s, state.t_s  # the arm's time since the last
+        self._supervise(state.t_s)
+        if out is not None:
+            self._drive(state.t_s, out, dt_s)
+        if self.fault is not None or out is None:  # faulted, or moving home: the target stays at the tool
+            self.inputs.hold(self.tip_xy_m)
+        tip = out.tip_pos_m if out is not None else self.arm.tip_pose(state.q_rad).translation
+        self._publish_snapshot(state, tip, out.ref_pos_m if out is not None else tip, out, self.robot.wall_s)
 
     def _engage(self, engaged: bool, t_s: float) -> None:
         """Pressing allowed or not: the controller here, or the loop process's."""
@@ -368,7 +376,7 @@ class Runtime:
         else:
             self.controller.disengage(t_s)
 
-    def _drive(self, t_s: float, out: ControlOutput, dt_s: float | None = None) -> None:
+    def _drive(self, t_s: float, out: ControlOutput, dt_s: float) -> None:
         """The trial slot and the stick: score this tick, and take their reference if they give one."""
         self._sim_t_s = t_s
         self._regulating = out.mode == Mode.CONTACT and out.phase == Phase.REGULATE
@@ -376,7 +384,7 @@ class Runtime:
         tip_xy = out.tip_pos_m[:2]
         ref = self.trials.tick(t_s, tip_xy, out.normal_force_n, attended, self.supervisor.estopped, self._regulating)
         if ref is None and not self.trials.drives_reference():
-            ref = self.inputs.sticks.step(tip_xy, time.monotonic(), dt_s or self.dt_s, attended)
+            ref = self.inputs.sticks.step(tip_xy, time.monotonic(), dt_s, attended)
         if ref is not None:
             self.inputs.set_target(ref)
 
@@ -390,11 +398,16 @@ class Runtime:
         if pressing != self._engaged:
             self._engage(pressing, t_s)
         if self.safety is not SafetyMode.ATTENDED:
-            self.inputs.hold(self.controller.reference.position_xy_m if self.controller is not None else self.tip_xy_m)
+            self.inputs.hold(self._reference_xy_m())
+
+    def _reference_xy_m(self) -> np.ndarray:
+        """Where the controller's limited reference is now: a held reference stops there."""
+        return self.controller.reference.position_xy_m if self.controller is not None else self.robot.hold_xy_m
 
     def _publish_snapshot(self, state: RobotState, tip_pos: np.ndarray, ref: np.ndarray,
-                          out: ControlOutput | None) -> None:
-        rtf = self._rtf.add(time.perf_counter(), state.t_s)
+                          out: ControlOutput | None, wall_s: float | None = None) -> None:
+        """``wall_s``: when the loop ran this period (its own clock; default now), for the real-time factor."""
+        rtf = self._rtf.add(time.perf_counter() if wall_s is None else wall_s, state.t_s)
         contact_n = self.robot.true_contact_force_n()
         trial = self.trials.summary()
         inputs, ring = self.inputs, self._ring

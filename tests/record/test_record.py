@@ -41,7 +41,7 @@ def test_quaternion_rebuilds_the_rotation():
 
 def test_a_full_queue_drops_and_counts_without_blocking_and_notes_get_through(tmp_path):
     cfg = load_config(None, [f"record.dir={tmp_path}", "record.queue_size=16"])
-    rt = Runtime(cfg)
+    rt = Runtime(cfg, headless=True)
     snap = rt.snapshot()
     recorder = Recorder(cfg.record, [f"j{i}" for i in range(7)], (cfg.camera.width, cfg.camera.height))
     name = recorder.start_session()
@@ -64,7 +64,7 @@ def test_a_full_queue_drops_and_counts_without_blocking_and_notes_get_through(tm
 def test_the_slots_events_open_log_and_close_a_trials_recording(tmp_path):
     """Headless: a trial's start opens its file, every change is logged, its end closes the file."""
     cfg = load_config(None, [f"record.dir={tmp_path}", f"tasks.results_dir={tmp_path / 'results'}"])
-    rt = Runtime(cfg)
+    rt = Runtime(cfg, headless=True)
     rt.step(4 * SNAPSHOT_EVERY_STEPS)
     trial = rt.trials.start("sinusoid", "touch", rt.tip_xy_m)["trial"]
     rt.step(2 * SNAPSHOT_EVERY_STEPS)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from touchteleop.config import load_config
-from touchteleop.robot.mailbox import COMMAND, MODES, PHASES, STATE, Mailbox
+from touchteleop.robot.mailbox import COMMAND, MODES, PHASES, STATE, Layout, Mailbox, StateRing
 from touchteleop.robot.process import ArmProcess
 
 
@@ -21,6 +21,26 @@ def test_mailbox_is_consistent_and_latest_wins() -> None:
         box.write(v)
     got = box.read()
     assert list(got[COMMAND["target"]]) == [2.0, -2.0] and got[0] == 6.0
+
+
+def test_the_state_ring_gives_every_block_in_order_and_counts_the_ones_it_lost() -> None:
+    ring = StateRing(Layout(("k", 1)), slots=8)
+    v = np.zeros(2)
+
+    def write(ks) -> None:
+        for k in ks:
+            v[1] = k
+            ring.write(v)
+
+    assert len(ring.read_new()) == 0 and ring.latest() is None
+    write(range(5))
+    assert list(ring.read_new()[:, 1]) == [0, 1, 2, 3, 4] and len(ring.read_new()) == 0
+    write(range(5, 11))  # across the ring's end
+    got = ring.read_new()
+    assert list(got[:, 1]) == [5, 6, 7, 8, 9, 10] and list(got[:, 0]) == [6, 7, 8, 9, 10, 11] and ring.dropped == 0
+    write(range(11, 31))  # a reader 20 behind on 8 slots: the newest 7 (the writer's next slot is not trusted)
+    assert list(ring.read_new()[:, 1]) == list(range(24, 31)) and ring.dropped == 13
+    assert ring.latest()[1] == 30
 
 
 def _wait(arm: ArmProcess, done, timeout_s: float, what: str) -> np.ndarray:

@@ -18,7 +18,7 @@ WIRE_KEYS = ["t", "ee", "ref", "target", "normal_force", "sim_contact_force", "w
 
 @pytest.fixture(scope="module")
 def runtime():
-    rt = Runtime(load_config(None, ["record.trials=false"]))
+    rt = Runtime(load_config(None, ["record.trials=false"]), headless=True)
     rt.supervisor.operator_seen(time.monotonic() + 3600.0)  # attended throughout
     return rt
 

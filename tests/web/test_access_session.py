@@ -283,7 +283,7 @@ def test_a_trial_started_right_after_a_rearm_is_not_ended_by_the_old_estop():
     from touchteleop.config import load_config
     from touchteleop.runtime import SNAPSHOT_EVERY_STEPS, Runtime
 
-    rt = Runtime(load_config(None, ["record.trials=false"]))
+    rt = Runtime(load_config(None, ["record.trials=false"]), headless=True)
     rt.supervisor.operator_seen(time.monotonic() + 3600.0)  # attended throughout
     rt.step(10 * SNAPSHOT_EVERY_STEPS)
     rt.supervisor.estop("test")

@@ -9,6 +9,7 @@ from fastapi.testclient import TestClient
 
 from touchteleop import protocol
 from touchteleop.config import Config
+from touchteleop.runtime import Runtime
 from touchteleop.web import create_app
 from touchteleop.web.access import Access
 from touchteleop.web.messages import MessageHandlers
@@ -23,7 +24,7 @@ def client(tmp_path_factory):
     cfg = Config.model_validate({"server": {"token": TOKEN, "spectators_without_token": True},
                                  "study": {"db": str(tmp / "study.db")}, "record": {"dir": str(tmp / "rec")},
                                  "tasks": {"results_dir": str(tmp / "results")}})
-    app = create_app(cfg)  # no lifespan: nothing is started, the routes still answer
+    app = create_app(cfg, Runtime(cfg, headless=True))  # no lifespan: nothing is started, the routes still answer
     yield TestClient(app, headers={"Authorization": f"Bearer {TOKEN}"}), TestClient(app), app
 
 

@@ -1,4 +1,4 @@
-"""Driving a console from headless Chromium the way an operator does: the stand-in tests' support."""
+"""Driving a console from headless Chromium the way an operator does: support for the end-to-end tests."""
 
 from __future__ import annotations
 
