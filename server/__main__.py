@@ -270,7 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="also start the 3D inspector on this loopback port (0 = any free port)")
     serve.set_defaults(func=cmd_serve)
 
-    inspect = sub.add_parser("inspect", help="the 3D inspector alone, on a headless runtime (no web console)")
+    inspect = sub.add_parser("inspect", help="the 3D inspector alone (no web console), the arm's loop in its "
+                             "own process")
     common(inspect)
     inspect.add_argument("--port", dest="inspector_port", type=int, help="loopback port (default 8001)")
     inspect.add_argument("--attend", action="store_true",

@@ -183,6 +183,10 @@ class LoopConfig(_Section):
     rt_priority: int = Field(0, ge=0, le=99, description="SCHED_FIFO priority of the loop process (0: normal)")
     max_catchup_steps: int = Field(50, ge=1, description="simulator: past this many periods behind, drop wall time")
     start_timeout_s: float = Field(60.0, gt=0.0, description="connecting, the sensor's first sample, the model")
+    command_timeout_s: float = Field(
+        1.0, gt=0.0, description="no command from the console this long (hung, or its follow thread died): the "
+        "loop ramps the force off and lifts the tool until commands come again"
+    )
 
 
 class StandinConfig(_Section):

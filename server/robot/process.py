@@ -3,15 +3,17 @@
 pylibfranka holds the GIL while it waits in ``readOnce``; with any busy thread beside it the
 worst period went from 20 ms to 90 ms (measured), and 20 late packets in a row stop a real arm.
 So the loop gets a process to itself: the backend, the wrist sensor, the reference limiter,
-the controller (``RobotLoop``), nothing else. It talks to the console through shared memory (``mailbox``):
-the state out every ``STATE_EVERY_TICKS`` periods, in order, the target and the commands in. In
-the loop:
+the controller (``RobotLoop``), nothing else; on every backend, the embedded simulator too. It
+talks to the console through shared memory (``mailbox``): the state out every
+``STATE_EVERY_TICKS`` periods, in order, the target and the commands in. In the loop:
 
 * garbage collection frozen (everything allocated at start-up moved out of the collector's
   sight, the collector off: the loop's per-period arrays are freed by reference counting);
 * optional CPU affinity (``loop.cpus``) and real-time priority (``loop.rt_priority``, SCHED_FIFO
   where the user may; a refusal is logged, not fatal);
-* libfranka's own real-time check (``robot.realtime``) on for real hardware.
+* libfranka's own real-time check (``robot.realtime``) on for real hardware;
+* the console watched (``ConsoleLink``): silent past ``loop.command_timeout_s``, the loop stops
+  pressing until it speaks again; gone, the loop stops.
 
 Pacing: a real arm paces the loop itself (``read`` waits for its next state); the simulator
 is paced here to the wall clock, catching up at most ``loop.max_catchup_steps`` at a time, and
@@ -127,7 +129,8 @@ class LoopWriter:
 
 def loop_main(cfg_json: str, state_ring: StateRing, command_box: Mailbox, fault_text: FaultText, periods,
               conn) -> None:
-    """The loop process: build, report ready (or the error), then run until told to stop."""
+    """The loop process: build, report ready (or the error), then run until told to stop (or orphaned)."""
+    console_pid = os.getppid()
     cfg = Config.model_validate_json(cfg_json)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     try:
@@ -150,36 +153,73 @@ def loop_main(cfg_json: str, state_ring: StateRing, command_box: Mailbox, fault_
     gc.freeze()
     gc.disable()
     try:
-        _run(cfg, robot, loop, start_xy_m, state_ring, command_box, fault_text, periods)
+        _run(cfg, robot, loop, start_xy_m, state_ring, command_box, fault_text, periods, console_pid)
     finally:
         robot.close()
 
 
+class ConsoleLink:
+    """The loop's side of the command mailbox: the console's latest target and asks, and whether it still speaks.
+
+    The console writes a command every snapshot period. If none comes for ``loop.command_timeout_s``
+    (its process hung, or the thread that follows the loop died) the loop stops pressing: the
+    force ramps off and the tool lifts, until commands come again. If the console's process is
+    gone (killed without stopping the loop) the loop stops as if told to."""
+
+    def __init__(self, box: Mailbox, timeout_s: float, start_xy_m: np.ndarray, console_pid: int) -> None:
+        self.box, self.timeout_s, self.console_pid = box, timeout_s, console_pid
+        self.target = start_xy_m.copy()  # the controller's own limiter takes it from the tool at bounded speed
+        self.asked, self.rearms, self.stop, self.silent = False, 0.0, False, False
+        self._seq = 0.0
+        self._heard_s: float | None = None
+
+    def poll(self, now_s: float) -> None:
+        cmd = self.box.read()
+        if cmd is not None:
+            self.stop = bool(cmd[COMMAND["stop"]][0])
+            self.target[:] = cmd[COMMAND["target"]]
+            self.asked = bool(cmd[COMMAND["engaged"]][0])
+            self.rearms = cmd[COMMAND["rearm_count"]][0]
+            if cmd[0] != self._seq:
+                self._seq, self._heard_s = cmd[0], now_s
+        silent = self._heard_s is not None and now_s - self._heard_s > self.timeout_s
+        if silent != self.silent:
+            self.silent = silent
+            if silent:
+                log.warning("no command from the console for %.2f s: force off, tool lifted until it speaks again",
+                            self.timeout_s)
+            else:
+                log.info("the console speaks again")
+
+    @property
+    def engaged(self) -> bool:
+        """Pressing allowed: the console asks it and still speaks."""
+        return self.asked and not self.silent
+
+    def console_gone(self) -> bool:
+        return os.getppid() != self.console_pid
+
+
 def _run(cfg: Config, robot, loop, start_xy_m: np.ndarray, state_ring: StateRing, command_box: Mailbox,
-         fault_text: FaultText, periods) -> None:
+         fault_text: FaultText, periods, console_pid: int) -> None:
     writer = LoopWriter(state_ring)
     dt = cfg.sim.timestep_s
     paced_here = cfg.robot.kind == "sim"
     ring = np.frombuffer(periods, dtype=np.float64)
-    target = start_xy_m.copy()  # the controller's own limiter takes it from the tool at bounded speed
+    link = ConsoleLink(command_box, cfg.loop.command_timeout_s, start_xy_m, console_pid)
     engaged, rearms, n = False, 0.0, 0
     fault, faults = None, 0
     sim = robot if paced_here else None  # the simulated arm: its ground truth goes to the console
     t0 = last = time.perf_counter()
     while True:
-        cmd = command_box.read()
-        if cmd is not None:
-            if cmd[COMMAND["stop"]][0]:
-                return
-            target[:] = cmd[COMMAND["target"]]
-            want = bool(cmd[COMMAND["engaged"]][0])
-            if cmd[COMMAND["rearm_count"]][0] != rearms:
-                rearms = cmd[COMMAND["rearm_count"]][0]
-                loop.rearm()
-        else:
-            want = engaged
-        if want != engaged:
-            engaged = want
+        link.poll(last)
+        if link.stop:
+            return
+        if link.rearms != rearms:
+            rearms = link.rearms
+            loop.rearm()
+        if link.engaged != engaged:
+            engaged = link.engaged
             state = loop.last_state
             loop.engage() if engaged else loop.disengage(state.t_s if state is not None else 0.0)
         if paced_here:
@@ -190,7 +230,7 @@ def _run(cfg: Config, robot, loop, start_xy_m: np.ndarray, state_ring: StateRing
             elif now - due > cfg.loop.max_catchup_steps * dt:
                 t0 += now - due  # fell too far behind: drop the wall time instead of spiralling
         publish = n % STATE_EVERY_TICKS == 0  # periods 0, 5, 10, ...: the state each one read
-        state, out = loop.tick(target)
+        state, out = loop.tick(link.target)
         if state is None:
             time.sleep(dt)  # the arm is stopped: wait for the re-arm without spinning
         now = time.perf_counter()
@@ -209,6 +249,9 @@ def _run(cfg: Config, robot, loop, start_xy_m: np.ndarray, state_ring: StateRing
             writer.values[STATE["loop_n"]] = n
             writer.values[STATE["wall_s"]] = now
             writer.publish(loop, state, out, robot.stats, sim)
+            if link.console_gone():
+                log.error("the console's process is gone: the control loop stops")
+                return
 
 
 def _count_period(stats, period_s: float, late_s: float) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -43,9 +45,13 @@ def test_the_state_ring_gives_every_block_in_order_and_counts_the_ones_it_lost()
     assert ring.latest()[1] == 30
 
 
-def _wait(arm: ArmProcess, done, timeout_s: float, what: str) -> np.ndarray:
+def _wait(arm: ArmProcess, done, timeout_s: float, what: str, command=None) -> np.ndarray:
+    """Until ``done`` of the newest state; ``command`` (target, engaged) is sent at every look, as the
+    console sends one every snapshot period (None: the console is silent)."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
+        if command is not None:
+            arm.send(*command)
         st = arm.read()
         if st is not None and done(st):
             return st
@@ -53,29 +59,66 @@ def _wait(arm: ArmProcess, done, timeout_s: float, what: str) -> np.ndarray:
     pytest.fail(f"not {what} within {timeout_s} s (last state: mode {st and MODES[int(st[STATE['mode']][0])]})")
 
 
-def test_simulated_arm_presses_from_its_own_process() -> None:
-    cfg = load_config(None, [])
+def _true_force(s: np.ndarray) -> float:
+    return s[STATE["true_force_n"]][0]
+
+
+def test_simulated_arm_presses_from_its_own_process_and_lifts_when_the_console_falls_silent() -> None:
+    cfg = load_config(None, ["loop.command_timeout_s=0.3"])
     arm = ArmProcess(cfg)
     try:
-        tip0 = None
         st = _wait(arm, lambda s: s[STATE["has_output"]][0] == 1.0, 60, "running")
         tip0 = st[STATE["tip"]].copy()
-        arm.send(tip0[:2], engaged=True)
+        pressing = (tip0[:2], True)
 
         def regulating(s: np.ndarray) -> bool:
             return MODES[int(s[STATE["mode"]][0])].value == "contact" and \
                 PHASES[int(s[STATE["phase"]][0])].value == "regulate" and s[STATE["t"]][0] > 0
 
-        t_reg = _wait(arm, regulating, 120, "regulating")[STATE["t"]][0]
+        t_reg = _wait(arm, regulating, 120, "regulating", pressing)[STATE["t"]][0]
         # one arm second later (the arm's clock, not the wall's: a loaded machine runs it slower)
-        st = _wait(arm, lambda s: s[STATE["t"]][0] > t_reg + 1.0, 120, "a second into regulation")
-        assert abs(st[STATE["true_force_n"]][0] - cfg.controller.force.target_n) < 0.5
+        st = _wait(arm, lambda s: s[STATE["t"]][0] > t_reg + 1.0, 120, "a second into regulation", pressing)
+        assert abs(_true_force(st) - cfg.controller.force.target_n) < 0.5
         assert abs(st[STATE["k_est"]][0] - cfg.surface.stiffness_n_per_m) / cfg.surface.stiffness_n_per_m < 0.1
-        arm.send(tip0[:2], engaged=False)  # released: the force ramps off and the tool lifts
-        _wait(arm, lambda s: s[STATE["true_force_n"]][0] == 0.0, 60, "lifted")
+        # the console falls silent (hung, or its follow thread died): the loop lifts the tool by itself
+        _wait(arm, lambda s: _true_force(s) == 0.0, 60, "lifted after the console fell silent")
+        _wait(arm, lambda s: _true_force(s) > 2.0, 120, "pressing again once the console speaks", pressing)
+        released = (tip0[:2], False)  # released: the force ramps off and the tool lifts
+        _wait(arm, lambda s: _true_force(s) == 0.0, 60, "lifted", released)
     finally:
         arm.stop()
     assert not arm.alive()
+
+
+def _running(pid: int) -> bool:
+    """A process that has not exited (a zombie waiting for its new parent to reap it has)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_the_loop_stops_when_its_console_is_killed() -> None:
+    script = ("import time\n"
+              "from touchteleop.config import load_config\n"
+              "from touchteleop.robot.process import ArmProcess\n"
+              "arm = ArmProcess(load_config(None, []))\n"
+              "print(arm.proc.pid, flush=True)\n"
+              "time.sleep(600)\n")
+    console = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        loop_pid = int(console.stdout.readline())
+        assert _running(loop_pid)
+        console.kill()  # no stop command: the loop finds its console gone
+        console.wait()
+        deadline = time.monotonic() + 10.0
+        while _running(loop_pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _running(loop_pid), "the control loop outlived its console"
+    finally:
+        console.kill()
+        console.wait()
 
 
 def test_an_unreachable_arm_is_refused_with_the_library_s_words() -> None:
