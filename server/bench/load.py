@@ -6,7 +6,7 @@ acknowledging its frames as the page does): the operator (the project's own clie
 drags a small circle around the tool while N spectators receive frames. Reported per N:
 operator fps and p95 command-to-display latency (input sent -> first frame with header
 ``seq`` >= it), spectators' mean and slowest fps, physics real-time factor, and the server's
-CPU (percent of one core, server and render processes) and resident memory.
+CPU (percent of one core, server, render and loop processes) and resident memory.
 Target: with 20 spectators the operator still gets >= 25 fps at a real-time factor >= 0.98.
 """
 

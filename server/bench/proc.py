@@ -1,4 +1,4 @@
-"""CPU time and memory of a console's process tree (the server and its render process), from /proc."""
+"""CPU time and memory of a console's process tree (the server, its render and loop processes), from /proc."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 
 def process_tree(pid: int) -> list[int]:
-    """The server and its children (the render process)."""
+    """The server and its children (the render process, the control loop's process)."""
     pids = [pid]
     for entry in os.listdir("/proc"):
         if entry.isdigit():

@@ -8,8 +8,8 @@ other:
 
 * fps: frames received per second of wall time by 1 client;
 * mbit_s: the bits of those frame messages per second (header + payload);
-* server CPU: percent of one core for the server and its render process, with 1 client and
-  with 5; ``cpu_pct_per_client`` is what each client past the first adds;
+* server CPU: percent of one core for the server, its render process and its loop process,
+  with 1 client and with 5; ``cpu_pct_per_client`` is what each client past the first adds;
 * rtf: simulated time advanced / wall time elapsed (/api/state ``t``), the worst phase;
 * command-to-display latency: a pointer stroke starting on the tool (its state ``ee`` projected
   through the camera model) and moving in small steps with increasing ``seq``; one sample is

@@ -111,7 +111,9 @@ class Runtime:
         self.arm = ArmModel(cfg)
         q0 = home_configuration(cfg, self.arm)
         tip0 = self.arm.tip_pose(q0).translation
-        source = SourceSpec.parse(cfg.camera.source)  # a bad source is refused before a process starts
+        source = SourceSpec.parse(cfg.camera.source)  # a bad source or calibration is refused before the loop starts
+        self.camera = camera_model(cfg)
+        self.mapper = InputMapper(cfg, self.camera)
         if headless:
             if cfg.robot.kind != "sim":
                 raise ValueError("a headless runtime runs the embedded simulator only (robot.kind=sim)")
@@ -120,8 +122,6 @@ class Runtime:
         else:
             self.robot = ArmTwin(cfg, build_scene(cfg), tip0[:2])
             self.controller = None
-        self.camera = camera_model(cfg)
-        self.mapper = InputMapper(cfg, self.camera)
         self.supervisor = Supervisor(cfg.safety)
         self.safety = SafetyMode.RELEASED  # no operator yet: never pressing unattended
         self._engaged = False
