@@ -121,7 +121,10 @@ def cmd_bench_loop(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_control(args: argparse.Namespace) -> int:
-    from .bench.control import run
+    if args.envelope:
+        from .bench.envelope import run
+    else:
+        from .bench.control import run
 
     return run(args)
 
@@ -228,6 +231,9 @@ def _bench_commands(bench_sub, common) -> None:
     control.add_argument("--markdown", action="store_true", help="also print the tables as Markdown")
     control.add_argument("--doc", metavar="FILE",
                          help="write the run's summary and tables as a Markdown document (docs/control.md)")
+    control.add_argument("--envelope", action="store_true",
+                         help="map where the controller holds (stiffness x delay, speed, curvature, incline) instead")
+    control.add_argument("--out", default=".", metavar="DIR", help="--envelope: where the PNG map goes (default .)")
     control.add_argument("--json", action="store_true", help="print one JSON object on the last line")
     control.set_defaults(func=cmd_bench_control)
     trust = bench_sub.add_parser("trust", help="the trust model's posterior: emcee, and NumPyro / PyMC if installed")

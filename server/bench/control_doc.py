@@ -9,10 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-TARGETS = ("RMS force error while sliding <= 0.25 N up to 2 kN/m and <= 0.5 N above; first-contact "
-           "overshoot <= 20 % over F* = 5 N; zero contact losses; |k_est / k - 1| <= 10 % up to "
-           "10 kN/m and <= 30 % above; alignment <= 3 deg on flat and inclined, <= 5 deg on curved "
-           "surfaces")
+from ..check.episode import TARGETS_TEXT
 
 
 def render(summary: dict, summary_text: str, comparison_md: str, adaptive_md: str) -> str:
@@ -27,7 +24,7 @@ def render(summary: dict, summary_text: str, comparison_md: str, adaptive_md: st
         f"{s['load_avg_1min_start']:.1f} at the start, {s['load_avg_1min_end']:.1f} at the end), source "
         f"`{s['commit'] or 'unknown'}`: {s['cases']} episodes in {s['wall_s']:.0f} s ({s['jobs']} jobs). "
         f"The force is the simulator's contact force, the alignment is against the analytic normal; "
-        f"`!` marks a missed target. Targets: {TARGETS}.",
+        f"`!` marks a missed target. Targets: {TARGETS_TEXT}.",
         "",
         "## Summary",
         "",
