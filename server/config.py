@@ -273,6 +273,10 @@ class RenderConfig(_Section):
         description="rendering on input never exceeds this rate: at about 19 ms to render and encode a 1280x720 "
         "frame, 40 fps leaves the physics its core on 2"
     )
+    nice: int = Field(
+        10, ge=0, le=19, description="the render process lowers its own priority by this (os.nice): when the CPU is "
+        "short, the view's frames wait, not the arm's control loop"
+    )
 
 
 class VideoConfig(_Section):

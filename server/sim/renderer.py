@@ -32,6 +32,7 @@ def render_main(cfg_json: str, snapshot: SynchronizedArray, conn: Connection, st
         from .scene import build_scene
 
         cfg = Config.model_validate_json(cfg_json)
+        os.nice(cfg.render.nice)
         scene = build_scene(cfg)
         data = mujoco.MjData(scene.model)
         renderer = mujoco.Renderer(scene.model, cfg.camera.height, cfg.camera.width)
