@@ -150,7 +150,7 @@ class Runtime:
         self.render_ms = 0.0
         self.encode_ms = 0.0
         self.frame_bytes: dict[str, int] = {}  # codec -> size of its last frame
-        self._client_codecs: set[str] = {"jpeg"}
+        self._client_codecs: set[str] = set()  # the page hub says which codecs its clients take
         self._recording_video = False
         self._recordings_seen = 0
         self._wake_seq = 0  # an accepted input not yet in a published snapshot: wake the renderer then
@@ -433,6 +433,7 @@ class Runtime:
         if wake:
             self._wake_seq = 0
         self.recorder.on_snapshot(snap, self.trials.live, self.trials.drain_events())
+        self._follow_recorder()
         self.robot.copy_qpos(self._qpos)
         self.render.feed(snap.id, state.t_s, self._qpos)
         if wake:
@@ -446,6 +447,8 @@ class Runtime:
             snap = self._ring.find(sid) or self._ring.latest
             state = snap.to_wire()
         self.frames_rendered += 1
+        if self.frames_rendered == 1:  # the first frame proved the renderer: now only what clients and recordings use
+            self._want_codecs()
         self.render_ms, self.encode_ms = render_ms, encode_ms
         self._frame_times.append(time.monotonic())
         self._frame_seqs[self.frames_rendered] = state["seq"]
@@ -461,7 +464,6 @@ class Runtime:
             self.recorder.on_frame(self.frames_rendered, f, state["t"])
             if f.codec == "jpeg":
                 self._last_jpeg = f.data
-        self._follow_recorder()
 
     def _follow_recorder(self) -> None:
         """Encode the recorded codec while a recording is open; a new file's video starts at a keyframe."""

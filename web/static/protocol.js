@@ -273,6 +273,7 @@ export const SAFETY_MODES = Object.freeze(["attended", "hold", "released", "esto
  * @property {number} [msaa_samples] off-screen multisampling; 4 triples the software-GL render time at 1280x720
  * @property {boolean} [on_input] an accepted input renders the next frame at once, not at the next slot
  * @property {number} [max_fps] rendering on input never exceeds this rate: at about 19 ms to render and encode a 1280x720 frame, 40 fps leaves the physics its core on 2
+ * @property {number} [nice] the render process lowers its own priority by this (os.nice): when the CPU is short, the view's frames wait, not the arm's control loop
  */
 
 /**
