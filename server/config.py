@@ -180,15 +180,15 @@ class FtConfig(_Section):
 
 
 class LoopConfig(_Section):
-    """The 1 kHz loop's process (``touchteleop.robot.process``)."""
+    """The 1 kHz loop's process, on every backend when served (``touchteleop.robot.process``)."""
 
     cpus: tuple[int, ...] = Field((), description="pin the loop process to these CPUs (empty: leave it to the OS)")
     rt_priority: int = Field(0, ge=0, le=99, description="SCHED_FIFO priority of the loop process (0: normal)")
     max_catchup_steps: int = Field(50, ge=1, description="simulator: past this many periods behind, drop wall time")
     start_timeout_s: float = Field(60.0, gt=0.0, description="connecting, the sensor's first sample, the model")
-    sim_in_process: bool = Field(
-        False, description="run the simulated arm's loop in a process of its own too, as a real arm's always does "
-        "(off: in the console's physics thread)"
+    command_timeout_s: float = Field(
+        1.0, gt=0.0, description="no command from the console this long (hung, or its follow thread died): the "
+        "loop ramps the force off and lifts the tool until commands come again"
     )
 
 
@@ -272,6 +272,10 @@ class RenderConfig(_Section):
         40.0, gt=0.0, le=240.0,
         description="rendering on input never exceeds this rate: at about 19 ms to render and encode a 1280x720 "
         "frame, 40 fps leaves the physics its core on 2"
+    )
+    nice: int = Field(
+        10, ge=0, le=19, description="the render process lowers its own priority by this (os.nice): when the CPU is "
+        "short, the view's frames wait, not the arm's control loop"
     )
 
 
