@@ -230,8 +230,10 @@ const conn = new Connection({
     if (!decoding) decodeLoop();
   },
   onMessage: (msg) => {
-    if (msg.type === "session") session.update(msg);
-    else if (msg.type === "trial" && !replay.active) panel.setTrial(msg.trial);
+    if (msg.type === "session") {
+      session.update(msg);
+      panel.render(); // the trial's commands are the operator's
+    } else if (msg.type === "trial" && !replay.active) panel.setTrial(msg.trial);
     else if (msg.type === "result" && !replay.active) panel.showResult(msg);
     else if (msg.type === "input" && !msg.accepted) showToast(REFUSED[msg.reason] ?? msg.reason);
     else if (msg.type === "error") {

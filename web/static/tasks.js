@@ -276,12 +276,13 @@ export class TaskPanel {
     const { el, trial } = this;
     const running = this.running;
     const auto = running && trial.mode === "autonomous";
+    const mine = running && this.session.isOperator; // the operator's trial: the others watch its status
     el.task.disabled = el.condition.disabled = running;
     el.start.hidden = el.auto.hidden = running;
-    el.pause.hidden = !(auto && trial.status !== "paused");
-    el.resume.hidden = !(auto && trial.status === "paused");
-    el.finish.hidden = !running || auto;
-    el.abort.hidden = !running;
+    el.pause.hidden = !(mine && auto && trial.status !== "paused");
+    el.resume.hidden = !(mine && auto && trial.status === "paused");
+    el.finish.hidden = !mine || auto;
+    el.abort.hidden = !mine;
     el.start.textContent = el.condition.value === "autonomous" ? "Start" : `Start ${CONDITION[el.condition.value]}`;
     this.renderHud(trial);
     document.body.dataset.condition = this.condition;
