@@ -51,7 +51,15 @@ class SurfaceConfig(_Section):
     mass_kg: float = Field(1.0, gt=0.0, description="moving mass of the surface body (gravity-compensated)")
     damping_ratio: float = Field(1.0, ge=0.0, description="of the surface body alone on its spring")
     contact_timeconst_s: float = Field(0.002, gt=0.0, description="solref time constant (>= 2 timesteps)")
-    contact_impedance: float = Field(0.95, gt=0.0, lt=1.0, description="solimp d0 = dmax (near 1 = stiff)")
+    contact_impedance: float = Field(
+        0.95, gt=0.0, lt=1.0, description="solimp dmax, from contact_width_m of penetration on (near 1 = stiff)"
+    )
+    contact_impedance_at_touch: float = Field(
+        0.9, gt=0.0, lt=1.0, description="solimp d0, at zero penetration: below contact_impedance the tip holds a "
+        "micrometre of penetration; at it, nanometres, and a step of straight-line motion over a curve lifted "
+        "it clear (single steps without contact, then a double force)"
+    )
+    contact_width_m: float = Field(0.001, gt=0.0, description="solimp width: the penetration where dmax is reached")
     friction: float = Field(0.3, ge=0.0, description="Coulomb friction coefficient (applied by sim.friction)")
     friction_slip_speed_m_s: float = Field(
         0.001, gt=0.0, description="slip speed over which the friction force reaches its level (tanh)"

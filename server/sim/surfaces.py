@@ -10,6 +10,11 @@ weight is compensated, so pressing with F moves it by F / k along the joint:
   normal stiffness is k and at a point whose normal is tilted by phi from vertical it is
   k / cos^2(phi) (only the vertical part of the push compresses the spring).
 
+The contact's impedance rises from ``contact_impedance_at_touch`` at zero penetration to
+``contact_impedance`` at ``contact_width_m``: at the full impedance from the first nanometre the
+tip sat nanometres deep, and one step of straight-line motion over a curve (v^2 dt^2 / 2R, 11 nm
+at 50 mm/s on R 0.1 m) left it exactly touching: a step without contact, a double force the next.
+
 ``SurfaceGeometry`` gives the analytic height and outward normal at the rest position; the
 simulator uses it to build the body, and tests, checks and benchmarks use it as ground
 truth. The controller never sees it.
@@ -111,7 +116,7 @@ def add_surface(spec: mujoco.MjSpec, s: SurfaceConfig, material: str) -> Surface
     common = dict(
         name=SURFACE_GEOM, material=material, contype=1, conaffinity=1, condim=1, priority=1,
         solref=[s.contact_timeconst_s, 1.0],
-        solimp=[s.contact_impedance, s.contact_impedance, 0.001, 0.5, 2.0], density=0,
+        solimp=[s.contact_impedance_at_touch, s.contact_impedance, s.contact_width_m, 0.5, 2.0], density=0,
     )
     half_t = s.thickness_m / 2
     if s.type in ("flat", "incline"):

@@ -76,5 +76,5 @@ def _add_plate(worldbody: ET.Element, cfg: Config) -> None:
     ET.SubElement(body, "geom", name=SURFACE_GEOM, type="box", pos=_v(0, 0, -s.thickness_m / 2),
                   size=_v(s.size_xy_m[0] / 2, s.size_xy_m[1] / 2, s.thickness_m / 2), contype=CONTACT_BIT,
                   conaffinity=CONTACT_BIT, condim="1", priority="1", solref=_v(s.contact_timeconst_s, 1.0),
-                  solimp=_v(s.contact_impedance, s.contact_impedance, 0.001, 0.5, 2.0), density="0",
+                  solimp=_v(s.contact_impedance_at_touch, s.contact_impedance, s.contact_width_m, 0.5, 2.0), density="0",
                   rgba=_v(*s.rgba))

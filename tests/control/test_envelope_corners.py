@@ -105,15 +105,20 @@ def test_tightest_curve_keeps_contact(tightest_curve: dict) -> None:
     assert r["peak_force_n"] <= 1.2 * r["target_n"]
 
 
+def test_tightest_curve_keeps_the_contact_every_step(tightest_curve: dict) -> None:
+    """The simulated contact holds while the tool slides and turns over the curve: no step without it
+    and no double force the step after (the tip had sat nanometres in and a step lifted it clear)."""
+    r = tightest_curve
+    assert r["min_force_sliding_n"] > 0.5 * r["target_n"] and r["max_force_err_n"] < 1.0, _failures(r)
+
+
 @pytest.mark.timeout(300)
 @pytest.mark.xfail(strict=True, reason="a target not reached: on R 0.1 m at 0.05 m/s the tool trails the normal by "
-                   "up to 8.2 deg in the first sweep (target 5), force RMS 0.40 N (target 0.1): the normal turns 29-33 "
+                   "up to 7.6 deg in the first sweep (target 5), force RMS 0.20 N (target 0.1): the normal turns 29-33 "
                    "deg/s from the sweep's start, before the curvature feed-forward is learnt, so the proportional "
-                   "alignment (5 /s) trails by ~6 deg and the tool its reference by 2.5 more; at 8-10 /s it trails "
-                   "6.7 deg but the faster roll about the tip kicks the force (28-33 ms without contact). Half the RMS "
-                   "is the simulator's: 8 single steps with no sphere-cylinder contact (the tip nanometres clear of "
-                   "the cylinder) and a double force the step after; "
-                   "without them 0.20 N")
+                   "alignment (5 /s) trails by ~6 deg and the tool its reference by 2.5 more. Learning the curvature "
+                   "from the measured normal's own turn rate as well (an LMS at 3 /s) cut the trail to 5.8 deg, but "
+                   "its noise doubled the sliding RMS on flat ground (0.032 -> 0.063 N at 2 kN/m, 0.1 m/s)")
 def test_tightest_curve_meets_the_accuracy_targets(tightest_curve: dict) -> None:
     r = tightest_curve
     assert r["align_err_deg_sliding"] <= 5.0 and r["rms_force_err_n"] <= 0.1, _failures(r)
