@@ -3,6 +3,7 @@ progress, a force gauge on a fixed scale with the target marked, and the slow-si
 
 from __future__ import annotations
 
+import math
 import time
 
 import pytest
@@ -54,7 +55,8 @@ def test_first_contact_shows_its_phases_in_words_with_progress_on_a_fixed_gauge(
         progress = [float(s[1]) for s in samples if s[0] == phase]
         assert progress == sorted(progress), f"{phase}: progress went back {progress}"
         if progress:
-            assert f"{round(100 * progress[-1])} %" in [s[2] for s in samples if s[0] == phase][-1]
+            pct = math.floor(100 * progress[-1] + 0.5)  # as the page's Math.round: halves up, not to even
+            assert f"{pct} %" in [s[2] for s in samples if s[0] == phase][-1]
     ramp = [float(s[1]) for s in samples if s[0] == "measuring stiffness"]
     assert ramp and ramp[-1] > 0.5, ramp  # seen well into the ramp
     for _, _, _, force, width, mark in samples:
