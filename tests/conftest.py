@@ -27,6 +27,15 @@ def launch_server(*overrides: str, wait_frames: bool = True, timeout_s: float = 
     return launch(*overrides, token=TEST_TOKEN, scheme=scheme, wait_frames=wait_frames, start_timeout_s=timeout_s)
 
 
+def process_running(pid: int) -> bool:
+    """Whether ``pid`` is alive (a zombie counts as gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
 @pytest.fixture(scope="session")
 def server() -> Iterator[ServerHandle]:
     """One console on the default configuration, shared by the tests that only read or steer."""

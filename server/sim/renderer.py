@@ -42,6 +42,7 @@ def render_main(cfg_json: str, snapshot: SynchronizedArray, conn: Connection, st
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return
     conn.send(("ready", gl))
+    parent = os.getppid()
     period = 1.0 / cfg.render.fps
     min_gap = 1.0 / max(cfg.render.max_fps, cfg.render.fps)
     nq = scene.model.nq
@@ -49,6 +50,8 @@ def render_main(cfg_json: str, snapshot: SynchronizedArray, conn: Connection, st
     next_t = time.perf_counter()
     last_t = float("-inf")
     while not stop.is_set():
+        if os.getppid() != parent:
+            return  # the console was killed: an idle renderer would never find out from its pipe
         now = time.perf_counter()
         if now < next_t and video.wake_event.wait(next_t - now):
             # Woken by an input: render now, but never closer than min_gap to the last frame.

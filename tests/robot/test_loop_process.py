@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import process_running
 
 from touchteleop.config import load_config
 from touchteleop.robot.mailbox import COMMAND, MODES, PHASES, STATE, Layout, Mailbox, StateRing
@@ -90,15 +91,6 @@ def test_simulated_arm_presses_from_its_own_process_and_lifts_when_the_console_f
     assert not arm.alive()
 
 
-def _running(pid: int) -> bool:
-    """A process that has not exited (a zombie waiting for its new parent to reap it has)."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
-
-
 def test_the_loop_stops_when_its_console_is_killed() -> None:
     script = ("import time\n"
               "from touchteleop.config import load_config\n"
@@ -109,13 +101,13 @@ def test_the_loop_stops_when_its_console_is_killed() -> None:
     console = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     try:
         loop_pid = int(console.stdout.readline())
-        assert _running(loop_pid)
+        assert process_running(loop_pid)
         console.kill()  # no stop command: the loop finds its console gone
         console.wait()
         deadline = time.monotonic() + 10.0
-        while _running(loop_pid) and time.monotonic() < deadline:
+        while process_running(loop_pid) and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert not _running(loop_pid), "the control loop outlived its console"
+        assert not process_running(loop_pid), "the control loop outlived its console"
     finally:
         console.kill()
         console.wait()
