@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import time
 from collections.abc import Iterator
 
 import pytest
@@ -34,6 +35,16 @@ def process_running(pid: int) -> bool:
             return f.read().rsplit(")", 1)[1].split()[0] != "Z"
     except FileNotFoundError:
         return False
+
+
+def outlives(pid: int, console, timeout_s: float = 10.0) -> bool:
+    """Kill ``console`` (no stop asked) and say whether its child ``pid`` is still running ``timeout_s`` later."""
+    console.kill()
+    console.wait()
+    deadline = time.monotonic() + timeout_s
+    while process_running(pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return process_running(pid)
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import process_running
+from conftest import outlives, process_running
 
 from touchteleop.config import load_config
 from touchteleop.robot.mailbox import COMMAND, MODES, PHASES, STATE, Layout, Mailbox, StateRing
@@ -102,12 +102,7 @@ def test_the_loop_stops_when_its_console_is_killed() -> None:
     try:
         loop_pid = int(console.stdout.readline())
         assert process_running(loop_pid)
-        console.kill()  # no stop command: the loop finds its console gone
-        console.wait()
-        deadline = time.monotonic() + 10.0
-        while process_running(loop_pid) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not process_running(loop_pid), "the control loop outlived its console"
+        assert not outlives(loop_pid, console), "the control loop outlived its console"  # it finds the console gone
     finally:
         console.kill()
         console.wait()

@@ -8,7 +8,7 @@ import sys
 import time
 
 import pytest
-from conftest import process_running
+from conftest import outlives, process_running
 
 SCRIPT = """
 import time
@@ -35,12 +35,7 @@ def test_the_renderer_stops_when_its_console_is_killed() -> None:
         pid = int(pid_text)
         assert backend != "None" and process_running(pid)
         time.sleep(1.0)  # past its first frame: idle, nobody wants one
-        console.kill()
-        console.wait()
-        deadline = time.monotonic() + 10.0
-        while process_running(pid) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not process_running(pid), "the render process outlived its console"
+        assert not outlives(pid, console), "the render process outlived its console"
     finally:
         console.kill()
         console.wait()
