@@ -498,7 +498,7 @@ class AlignConfig(_Section):
     lever_m: float = Field(0.0, ge=0.0, description="sensor to the tip's centre of curvature; 0 = from the tool")
     rate_gain_1_s: float = Field(8.0, gt=0.0, description="tilt rate per radian of tilt error while still")
     sliding_gain_1_s: float = Field(
-        5.0, ge=0.0, description="the same while sliding (0 = hold); higher follows the normal sooner but passes "
+        10.0, ge=0.0, description="the same while sliding (0 = hold); higher follows the normal sooner but passes "
         "the estimate's noise on to the tool"
     )
     sliding_quiet_gain_1_s: float = Field(
@@ -519,9 +519,12 @@ class AlignConfig(_Section):
         1.0, gt=0.0, description="N; rate_max_deg_s holds up to this normal force, above it the limit grows in "
         "proportion (noise ~ 1/F)"
     )
-    rate_cap_deg_s: float = Field(30.0, gt=0.0, description="deg/s; the force-scaled rate limit never exceeds this")
+    rate_cap_deg_s: float = Field(
+        60.0, gt=0.0, description="deg/s; the force-scaled rate limit never exceeds this (a 0.1 m cylinder's normal "
+        "turns at 33 deg/s under a 50 mm/s sweep, 66 at 0.1 m/s)"
+    )
     sliding_integral_1_s2: float = Field(
-        6.25, ge=0.0, description="1/s^2; learning gain of the curvature feed-forward K v_t while sliding (an "
+        25.0, ge=0.0, description="1/s^2; learning gain of the curvature feed-forward K v_t while sliding (an "
         "integral under a steady sweep; sliding_gain^2/4 = critically damped, 0 = off)"
     )
     deadband_deg: float = Field(0.3, ge=0.0)
@@ -594,8 +597,9 @@ class ControllerConfig(_Section):
     apparent_mass_kg: float = Field(3.0, description="used only to set tangential damping from stiffness")
     apparent_inertia_kgm2: float = 0.05
     rot_feedforward: bool = Field(
-        True, description="the orientation follows the surface lock's curvature turn rate K v_t (damps the rate "
-        "error against it)"
+        True, description="the orientation damps its rate error against the surface lock's reference turn rate, not "
+        "the absolute rate (which holds the tool back by rate D_r / K_r: 2.7 deg behind a 0.1 m cylinder's normal "
+        "at 50 mm/s, measured)"
     )
     ref_velocity_feedforward: bool = Field(
         True, description="the tangential impedance damps the tip's velocity against the reference's, not its absolute "

@@ -30,11 +30,10 @@ turns at K v_t, with K (rad/m, the surface's curvature as seen along the path) l
 tilt error, K' = ``sliding_integral`` e v_t^T / |v_t|^2, which is an integral of the error (gain
 ``sliding_integral``, 1/s^2) under a steady sweep: the reference follows a curve without the
 proportional loop's lag rate / gain, and since the feed-forward scales with v_t it turns round
-with the sweep instead of having to be unlearnt. K is kept when still. That part of the turn,
-``curvature_rate_rad_s``, is smooth where the proportional part carries the estimate's noise:
-the torque law feeds it forward (the tool's orientation damps against it) and the filtered
-estimate, which is ``filter_time_constant_s`` old, is turned on by it over that time
-(``lead_filter_lag``). Rotating a_ref about an axis across it keeps the tool's yaw.
+with the sweep instead of having to be unlearnt. K is kept when still. The filtered estimate,
+which is ``filter_time_constant_s`` old, is turned on by K v_t over that time
+(``lead_filter_lag``). The torque law feeds the reference's turn rate ``omega_ref_rad_s``
+forward (the tool's orientation damps against it, filtered). Rotating a_ref about an axis across it keeps the tool's yaw.
 
 The wrench filter runs on every period in contact, whether or not the reference moves:
 restarted from a single noisy sample when a sweep began or turned round, it read the normal up
@@ -70,7 +69,6 @@ class SurfaceAlignment:
         self.sliding = False
         self.turn_per_m = np.zeros((3, 3))  # learnt turn rate per sliding velocity (rad/m, world): curvature
         self.omega_ref_rad_s = np.zeros(3)  # the reference's turn rate this period (world)
-        self.curvature_rate_rad_s = np.zeros(3)  # its part that follows the learnt curvature, K v_t (world)
         self.normal_w: np.ndarray | None = None  # the last contact normal read from the wrench (world, inward)
 
     @property
@@ -111,7 +109,6 @@ class SurfaceAlignment:
     def begin_period(self) -> None:
         """Start a control period: the reference stands still unless ``update`` turns it."""
         self.omega_ref_rad_s[:] = 0.0
-        self.curvature_rate_rad_s[:] = 0.0
 
     def update(self, force_w: np.ndarray, moment_w: np.ndarray, tool_axis: np.ndarray,
                tangential_velocity_w: np.ndarray, still_gain_1_s: float, may_slide: bool = True) -> float:
@@ -158,14 +155,11 @@ class SurfaceAlignment:
                 feedforward *= limit / norm
         omega = gain * error + feedforward
         omega -= float(omega @ self.axis) * self.axis  # about an axis across the tool: no yaw
-        feedforward -= float(feedforward @ self.axis) * self.axis
         rate = float(np.linalg.norm(omega))
         if rate == 0.0:
             return self.tilt_rad
         if rate > limit:
             omega *= limit / rate
-            feedforward *= limit / rate
         self.omega_ref_rad_s[:] = omega
-        self.curvature_rate_rad_s[:] = feedforward
         self.rot_ref = pin.exp3(omega * self.dt_s) @ self.rot_ref
         return self.tilt_rad

@@ -21,7 +21,7 @@ decides what drives the normal depth reference z_d:
 The tangential reference is the operator's x-y (limited and filtered by ``reference``), frozen at
 the touch point while aligning and estimating so the estimate sees indentation only; the
 tangential impedance damps the tip's velocity against the reference's. The orientation follows
-the surface lock's reference with its curvature turn rate fed forward, and the joints' nominal
+the surface lock's reference with its turn rate fed forward, and the joints' nominal
 friction is fed forward along the reference's motion (``friction``).
 """
 
@@ -89,7 +89,7 @@ class Controller:
         # starts from the torque the arm holds still with: gravity, or zero where the robot adds it
         self.limiter = TorqueLimiter(c, self.dt_s, arm.gravity_nm if tau0_nm is None else tau0_nm, limits)
         self.compensation = ToolCompensation(cfg)
-        self._com_from_tip_m = self.compensation.com_m - np.array([0.0, 0.0, tip_offset_m(cfg)])  # sensor axes
+        self._com_from_centre_m = self.compensation.com_m - np.array([0.0, 0.0, centre_offset_m(cfg)])  # sensor axes
         self._tool_velocity: np.ndarray | None = None  # (v_com, omega) of the last period, world
         self._no_inertia = np.zeros(6)
         self._turn_rate_filter = LowPass(c.rot_feedforward_filter_s, self.dt_s)
@@ -111,7 +111,7 @@ class Controller:
         self.admittance = NormalAdmittance(self.gain_schedule.prior, c.force)
         self.estimator = StiffnessEstimator(c.estimator)
         self.estimate: StiffnessEstimate | None = None
-        self.hover_z_m = cfg.surface.height_m + c.hover_height_m
+        self.hover_z_m = centre_height_m(cfg, c.hover_height_m)
         self.admittance.hold(-self.hover_z_m)
         self.reference = TangentialReference(c, arm.tip_pos_m[:2], self.dt_s)
         self._hold_xy: np.ndarray | None = None
@@ -181,7 +181,7 @@ class Controller:
         f_pd = self.admittance.pd_force(z, zd)
         ref_xy = self._tangential_ref(ref_xy_m, arm)
         pos_ref = np.array([ref_xy[0], ref_xy[1], arm.tip_pos_m[2]])
-        omega_ff = self._turn_rate_filter(self.alignment.curvature_rate_rad_s) if c.rot_feedforward else None
+        omega_ff = self._turn_rate_filter(self.alignment.omega_ref_rad_s) if c.rot_feedforward else None
         v_ref = self._reference_twist(ref_xy, new_axis, omega_ff)
         vel_ff = v_ref[:3] if c.ref_velocity_feedforward else None
         task = self.torque_law.wrench(arm, twist, new_axis, pos_ref, self.alignment.rot_ref, f_pd, omega_ff, vel_ff)
@@ -220,7 +220,7 @@ class Controller:
         if not self.cfg.controller.force.tool_inertia_compensation:
             return self._no_inertia
         omega = twist[3:]
-        v_com = twist[:3] + cross3(omega, arm.sensor_rot @ self._com_from_tip_m)
+        v_com = twist[:3] + cross3(omega, arm.sensor_rot @ self._com_from_centre_m)
         prev, self._tool_velocity = self._tool_velocity, np.concatenate([v_com, omega])
         if prev is None:
             return self._no_inertia
@@ -335,7 +335,7 @@ class Controller:
         surface is known, or where it is not below, every approach is slow."""
         c = self.cfg.controller.contact
         if not self.machine.surface_known:
-            nominal = np.array([arm.tip_pos_m[0], arm.tip_pos_m[1], self.cfg.surface.height_m])
+            nominal = np.array([arm.tip_pos_m[0], arm.tip_pos_m[1], centre_height_m(self.cfg, 0.0)])
             if float(self.alignment.axis @ nominal) - self.admittance.z_d > c.approach_slow_zone_m:
                 return c.approach_fast_speed_m_s
         return c.approach_speed_m_s
@@ -394,21 +394,27 @@ class Controller:
         )
 
 
-def tip_offset_m(cfg: Config) -> float:
-    """F/T sensor to the tool tip along the tool axis (the controller's tool model)."""
-    return cfg.tool.shaft_length_m + cfg.tool.tip_radii_m[2]
+def centre_offset_m(cfg: Config) -> float:
+    """F/T sensor to the tool centre point, the tip sphere's centre, along the tool axis (the tool model)."""
+    return cfg.tool.shaft_length_m + cfg.tool.tip_radii_m[2] - cfg.tool.contact_radius_m
+
+
+def centre_height_m(cfg: Config, clearance_m: float) -> float:
+    """Height of the tool centre point with the tool straight down and its lowest point
+    ``clearance_m`` above the nominal surface."""
+    return cfg.surface.height_m + clearance_m + cfg.tool.contact_radius_m
 
 
 def alignment_lever_m(cfg: Config) -> float:
     """Sensor to the tip's centre of curvature (the tool model's rounded tip)."""
     if cfg.controller.align.lever_m > 0.0:
         return cfg.controller.align.lever_m
-    return tip_offset_m(cfg) - cfg.tool.contact_radius_m
+    return centre_offset_m(cfg)
 
 
 def home_configuration(cfg: Config, model: ArmModel) -> np.ndarray:
     """Joint angles that put the tool at the hover height over the workspace centre."""
     ws = cfg.workspace
     target = np.array([(ws.x_min_m + ws.x_max_m) / 2, (ws.y_min_m + ws.y_max_m) / 2,
-                       cfg.surface.height_m + cfg.controller.hover_height_m])
+                       centre_height_m(cfg, cfg.controller.hover_height_m)])
     return model.solve_ik(target, TOOL_DOWN, np.asarray(cfg.sim.q_home_rad))

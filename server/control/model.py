@@ -5,6 +5,11 @@ computes kinematics and dynamics here, exactly as it would on a real Panda. An F
 same kinematics (its link masses differ: the model's mass matrix is then an approximation the
 controller tolerates, as it tolerates the simulator's plant mismatch).
 
+The controller's tool centre point is the centre of the tip's contact sphere, not its lowest
+point: turning the tool about the centre leaves the sphere where it is on the surface, where
+turning it about the lowest point lifts the centre by r (1 - cos tilt) and rolls the contact
+(at 30 kN/m a 2 deg tilt is 0.2 N), so every turn of the surface lock would kick the force.
+
 A real Franka adds gravity to the commanded torque itself (``Robot.adds_gravity``): built with
 ``robot_adds_gravity``, the model's ``gravity_nm`` is zero, so neither the torque law nor the
 e-stop's hold torque carries it and the torque-rate limiter starts from zero torque.
@@ -20,16 +25,16 @@ import pinocchio as pin
 from ..config import Config
 from ..robot.panda_description import ARM_JOINTS, HAND_BODY, panda_urdf_xml
 
-TOOL_TIP_FRAME = "tool_tip"
+TOOL_CENTRE_FRAME = "tool_centre"
 
 
 @dataclass
 class ArmState:
     """Model quantities at one joint state (world frame, tool tip)."""
 
-    tip_pos_m: np.ndarray  # (3,)
+    tip_pos_m: np.ndarray  # (3,) the tool centre point: the centre of the tip's contact sphere
     tip_rot: np.ndarray  # (3, 3) tool frame in world
-    jacobian: np.ndarray  # (6, 7) linear; angular, world-aligned at the tip
+    jacobian: np.ndarray  # (6, 7) linear; angular, world-aligned at the tool centre point
     mass_matrix: np.ndarray  # (7, 7)
     gravity_nm: np.ndarray  # (7,) the gravity torque the command carries (zero where the robot adds it)
     coriolis_nm: np.ndarray  # (7,) C(q, dq) dq
@@ -53,13 +58,13 @@ class ArmModel:
         hand = model.frames[model.getFrameId(HAND_BODY)]
         t = cfg.tool
         mount = hand.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, t.sensor_offset_m]))
-        from ..sim.scene import tool_inertia_diag, tool_tip_offset_m
+        from ..sim.scene import tool_centre_offset_m, tool_inertia_diag
 
         inertia = pin.Inertia(t.mass_kg, np.array([0, 0, 0.5 * t.shaft_length_m]), np.diag(tool_inertia_diag(cfg)))
         model.appendBodyToJoint(hand.parentJoint, inertia, mount)
-        tip = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, tool_tip_offset_m(cfg)]))
+        tip = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, tool_centre_offset_m(cfg)]))
         self.tip_frame = model.addFrame(
-            pin.Frame(TOOL_TIP_FRAME, hand.parentJoint, hand.parentFrame, tip, pin.FrameType.OP_FRAME)
+            pin.Frame(TOOL_CENTRE_FRAME, hand.parentJoint, hand.parentFrame, tip, pin.FrameType.OP_FRAME)
         )
         self.sensor_frame = model.addFrame(
             pin.Frame("ft_sensor", hand.parentJoint, hand.parentFrame, mount, pin.FrameType.OP_FRAME)
@@ -112,7 +117,7 @@ class ArmModel:
 
     def solve_ik(self, target_pos_m: np.ndarray, target_rot: np.ndarray, q_seed: np.ndarray,
                  iters: int = 200, tol: float = 1e-6) -> np.ndarray:
-        """Damped least-squares IK for the tool tip (used at start-up to place the arm)."""
+        """Damped least-squares IK for the tool centre point (used at start-up to place the arm)."""
         q = np.array(q_seed, dtype=float)
         target = pin.SE3(target_rot, np.asarray(target_pos_m, dtype=float))
         for _ in range(iters):

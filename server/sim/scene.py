@@ -127,7 +127,7 @@ def _add_tool(spec: mujoco.MjSpec, cfg: Config) -> None:
     tool.add_geom(
         name=TIP_GEOM,
         type=mujoco.mjtGeom.mjGEOM_SPHERE,
-        pos=[0, 0, tool_tip_offset_m(cfg) - t.contact_radius_m],
+        pos=[0, 0, tool_centre_offset_m(cfg)],
         size=[t.contact_radius_m, 0, 0],
         rgba=[0.95, 0.95, 0.88, 0],
         group=3,
@@ -150,6 +150,11 @@ def _add_tool(spec: mujoco.MjSpec, cfg: Config) -> None:
 def tool_tip_offset_m(cfg: Config) -> float:
     """Distance from the F/T site (tool body origin) to the tip point along the tool axis."""
     return cfg.tool.shaft_length_m + cfg.tool.tip_radii_m[2]
+
+
+def tool_centre_offset_m(cfg: Config) -> float:
+    """Distance from the F/T site to the centre of the tip's contact sphere along the tool axis."""
+    return tool_tip_offset_m(cfg) - cfg.tool.contact_radius_m
 
 
 def tool_inertia_diag(cfg: Config) -> np.ndarray:

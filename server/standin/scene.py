@@ -21,7 +21,7 @@ import math
 import xml.etree.ElementTree as ET
 
 from ..config import Config
-from ..sim.scene import tool_inertia_diag, tool_tip_offset_m
+from ..sim.scene import tool_centre_offset_m, tool_inertia_diag
 
 HAND_BODY = "robot0_hand"
 FT_SITE = "ft_site"
@@ -53,7 +53,7 @@ def add_workcell(scene: ET.Element, worldbody: ET.Element, cfg: Config) -> None:
     ET.SubElement(swab, "geom", name="swab_shaft", type="cylinder", fromto=_v(0, 0, 0, 0, 0, t.shaft_length_m),
                   size=_v(t.shaft_radius_m), contype="0", conaffinity="0", density="0", rgba="0.35 0.36 0.4 1")
     ET.SubElement(swab, "geom", name=TIP_GEOM, type="sphere",
-                  pos=_v(0, 0, tool_tip_offset_m(cfg) - t.contact_radius_m), size=_v(t.contact_radius_m),
+                  pos=_v(0, 0, tool_centre_offset_m(cfg)), size=_v(t.contact_radius_m),
                   contype=CONTACT_BIT, conaffinity=CONTACT_BIT, condim="1", density="0", rgba="0.95 0.95 0.88 1")
     sensors = scene.find("sensor")
     if sensors is None:
