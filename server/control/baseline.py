@@ -58,7 +58,8 @@ class DepthImpedance:
         self.limiter = TorqueLimiter(c, self.dt_s, arm.gravity_nm)
         self.target_n = c.force.target_n
         self.depth_m = self.target_n * (1.0 / c.k_pos_n_m + 1.0 / c.force.nominal_stiffness_n_per_m)
-        self.offset_m = float(arm.tip_pos_m[2] - geometry.height_at(arm.tip_pos_m[:2]))
+        self.radius_m = cfg.tool.contact_radius_m  # the impedance drives the tip sphere's centre, r above
+        self.offset_m = float(arm.tip_pos_m[2] - geometry.height_at(arm.tip_pos_m[:2]))  # of the lowest point
         self.start_s = c.contact.tare_s + c.contact.engage_delay_s
         self.reference = TangentialReference(c, arm.tip_pos_m[:2], self.dt_s)
         self.mode, self.phase = "free", "none"
@@ -81,12 +82,13 @@ class DepthImpedance:
             self.mode, self.phase = "approach", "none"
         elif self.offset_m <= -self.depth_m:
             self.mode, self.phase = "contact", "regulate"
-        pos_ref = point + self.offset_m * normal
+        tip_ref = point + self.offset_m * normal
+        pos_ref = tip_ref + self.radius_m * normal  # the centre's
         rot_ref = _rotation_between(-UP, -normal) @ TOOL_DOWN
-        wrench = self.torque_law.impedance.wrench(arm.tip_pos_m, arm.tip_rot, twist, pos_ref, rot_ref)
+        wrench = self.torque_law.impedance.wrench(arm.centre_pos_m, arm.tip_rot, twist, pos_ref, rot_ref)
         tau = self.limiter.apply(self.torque_law.torque(arm, q, dq, wrench))
         return ControlOutput(
-            tau_nm=tau, tip_pos_m=arm.tip_pos_m, tip_rot=arm.tip_rot, ref_pos_m=pos_ref, mode=self.mode,
+            tau_nm=tau, tip_pos_m=arm.tip_pos_m, tip_rot=arm.tip_rot, ref_pos_m=tip_ref, mode=self.mode,
             phase=self.phase, target_force_n=self.target_n if self.phase == "regulate" else 0.0,
             in_contact=self.phase == "regulate", pressing_axis=-normal,
         )

@@ -113,7 +113,7 @@ class Controller:
         self.estimate: StiffnessEstimate | None = None
         self.hover_z_m = centre_height_m(cfg, c.hover_height_m)
         self.admittance.hold(-self.hover_z_m)
-        self.reference = TangentialReference(c, arm.tip_pos_m[:2], self.dt_s)
+        self.reference = TangentialReference(c, arm.centre_pos_m[:2], self.dt_s)
         self._hold_xy: np.ndarray | None = None
         self._prev = (Mode.FREE, Phase.NONE)
         self._target_n = 0.0
@@ -158,7 +158,7 @@ class Controller:
         # acceleration into the loop (on stiff surfaces with a sensing delay the force error grows)
         align_wrench = wrench - self._inertia_filter(inertial) if self.tared else wrench
         align_force_w, align_moment_w = arm.sensor_rot @ align_wrench[:3], arm.sensor_rot @ align_wrench[3:]
-        z, zd = float(axis @ arm.tip_pos_m), float(axis @ twist[:3])
+        z, zd = float(axis @ arm.centre_pos_m), float(axis @ twist[:3])
 
         if self.machine.mode != Mode.ESTOP and self.torque_law.guard.must_stop(q, dq):
             log.error("joint speed over %.2f rad/s: emergency stop", c.dq_estop_rad_s)
@@ -176,11 +176,11 @@ class Controller:
         self._run_mode(t, arm, twist, z, f_n, align_force_w, align_moment_w)
 
         new_axis = self.alignment.axis  # alignment may have turned it: re-anchor the depth
-        self.admittance.shift(float((new_axis - axis) @ arm.tip_pos_m))
-        z, zd = float(new_axis @ arm.tip_pos_m), float(new_axis @ twist[:3])
+        self.admittance.shift(float((new_axis - axis) @ arm.centre_pos_m))
+        z, zd = float(new_axis @ arm.centre_pos_m), float(new_axis @ twist[:3])
         f_pd = self.admittance.pd_force(z, zd)
         ref_xy = self._tangential_ref(ref_xy_m, arm)
-        pos_ref = np.array([ref_xy[0], ref_xy[1], arm.tip_pos_m[2]])
+        pos_ref = np.array([ref_xy[0], ref_xy[1], arm.centre_pos_m[2]])
         omega_ff = self._turn_rate_filter(self.alignment.omega_ref_rad_s) if c.rot_feedforward else None
         v_ref = self._reference_twist(ref_xy, new_axis, omega_ff)
         vel_ff = v_ref[:3] if c.ref_velocity_feedforward else None
@@ -188,7 +188,7 @@ class Controller:
         jac = arm.jacobian
         dq_desired = jac.T @ np.linalg.solve(jac @ jac.T + self._jac_damping, v_ref)
         tau = self.limiter.apply(self.torque_law.torque(arm, q, dq, task, dq_desired))
-        ref_point = pos_ref + (self.admittance.z_d - z) * new_axis
+        ref_point = pos_ref + (self.admittance.z_d - z + self.cfg.tool.contact_radius_m) * new_axis  # its lowest point
         return self._output(tau, arm, ref_point, float(force_w @ new_axis), wrench)
 
     # ----- pieces -----------------------------------------------------------------------
@@ -256,7 +256,7 @@ class Controller:
             self._hold_xy = None
         elif mode == Mode.HOLD:
             self.admittance.hold(z - c.contact.retract_m)
-            self._hold_xy = arm.tip_pos_m[:2].copy()
+            self._hold_xy = arm.centre_pos_m[:2].copy()
         elif mode == Mode.FREE:
             self._hold_xy = None
             self.admittance.hold(self.admittance.z_d)
@@ -266,7 +266,7 @@ class Controller:
                 self.admittance.z0 = z
                 self._target_n = f_n
             if phase in (Phase.ALIGN, Phase.ESTIMATE) and self._hold_xy is None:
-                self._hold_xy = arm.tip_pos_m[:2].copy()
+                self._hold_xy = arm.centre_pos_m[:2].copy()
             if phase == Phase.ESTIMATE:
                 self.estimator.reset()
                 e = c.estimator
@@ -285,7 +285,7 @@ class Controller:
         dt = self.dt_s
         if mode == Mode.FREE:
             self._target_n = 0.0
-            hover = np.array([arm.tip_pos_m[0], arm.tip_pos_m[1], self.hover_z_m])
+            hover = np.array([arm.centre_pos_m[0], arm.centre_pos_m[1], self.hover_z_m])
             err = float(self.alignment.axis @ hover) - self.admittance.z_d
             speed = c.contact.lift_speed_m_s if err < 0 else c.contact.approach_speed_m_s  # out: fast
             step = min(abs(err), speed * dt)
@@ -335,7 +335,7 @@ class Controller:
         surface is known, or where it is not below, every approach is slow."""
         c = self.cfg.controller.contact
         if not self.machine.surface_known:
-            nominal = np.array([arm.tip_pos_m[0], arm.tip_pos_m[1], centre_height_m(self.cfg, 0.0)])
+            nominal = np.array([arm.centre_pos_m[0], arm.centre_pos_m[1], centre_height_m(self.cfg, 0.0)])
             if float(self.alignment.axis @ nominal) - self.admittance.z_d > c.approach_slow_zone_m:
                 return c.approach_fast_speed_m_s
         return c.approach_speed_m_s
@@ -416,5 +416,5 @@ def home_configuration(cfg: Config, model: ArmModel) -> np.ndarray:
     """Joint angles that put the tool at the hover height over the workspace centre."""
     ws = cfg.workspace
     target = np.array([(ws.x_min_m + ws.x_max_m) / 2, (ws.y_min_m + ws.y_max_m) / 2,
-                       centre_height_m(cfg, cfg.controller.hover_height_m)])
+                       cfg.surface.height_m + cfg.controller.hover_height_m])
     return model.solve_ik(target, TOOL_DOWN, np.asarray(cfg.sim.q_home_rad))

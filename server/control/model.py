@@ -25,14 +25,16 @@ import pinocchio as pin
 from ..config import Config
 from ..robot.panda_description import ARM_JOINTS, HAND_BODY, panda_urdf_xml
 
-TOOL_CENTRE_FRAME = "tool_centre"
+TOOL_TIP_FRAME = "tool_tip"  # the tip's lowest point: what touches, what the console shows
+TOOL_CENTRE_FRAME = "tool_centre"  # the tip sphere's centre: the point the controller drives
 
 
 @dataclass
 class ArmState:
     """Model quantities at one joint state (world frame, tool tip)."""
 
-    tip_pos_m: np.ndarray  # (3,) the tool centre point: the centre of the tip's contact sphere
+    centre_pos_m: np.ndarray  # (3,) the tool centre point: the centre of the tip's contact sphere
+    tip_pos_m: np.ndarray  # (3,) the tip's lowest point, r further along the tool axis
     tip_rot: np.ndarray  # (3, 3) tool frame in world
     jacobian: np.ndarray  # (6, 7) linear; angular, world-aligned at the tool centre point
     mass_matrix: np.ndarray  # (7, 7)
@@ -58,13 +60,17 @@ class ArmModel:
         hand = model.frames[model.getFrameId(HAND_BODY)]
         t = cfg.tool
         mount = hand.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, t.sensor_offset_m]))
-        from ..sim.scene import tool_centre_offset_m, tool_inertia_diag
+        from ..sim.scene import tool_centre_offset_m, tool_inertia_diag, tool_tip_offset_m
 
         inertia = pin.Inertia(t.mass_kg, np.array([0, 0, 0.5 * t.shaft_length_m]), np.diag(tool_inertia_diag(cfg)))
         model.appendBodyToJoint(hand.parentJoint, inertia, mount)
-        tip = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, tool_centre_offset_m(cfg)]))
+        centre = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, tool_centre_offset_m(cfg)]))
+        tip = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, tool_tip_offset_m(cfg)]))
+        self.centre_frame = model.addFrame(
+            pin.Frame(TOOL_CENTRE_FRAME, hand.parentJoint, hand.parentFrame, centre, pin.FrameType.OP_FRAME)
+        )
         self.tip_frame = model.addFrame(
-            pin.Frame(TOOL_CENTRE_FRAME, hand.parentJoint, hand.parentFrame, tip, pin.FrameType.OP_FRAME)
+            pin.Frame(TOOL_TIP_FRAME, hand.parentJoint, hand.parentFrame, tip, pin.FrameType.OP_FRAME)
         )
         self.sensor_frame = model.addFrame(
             pin.Frame("ft_sensor", hand.parentJoint, hand.parentFrame, mount, pin.FrameType.OP_FRAME)
@@ -83,16 +89,17 @@ class ArmModel:
         m, d = self.model, self.data
         pin.computeAllTerms(m, d, q, dq)
         pin.updateFramePlacements(m, d)
-        jac = pin.getFrameJacobian(m, d, self.tip_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        tip = d.oMf[self.tip_frame]
+        jac = pin.getFrameJacobian(m, d, self.centre_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        centre = d.oMf[self.centre_frame]
         mass = np.triu(d.M) + np.triu(d.M, 1).T
         gravity = pin.computeGeneralizedGravity(m, d, q)
         coriolis = d.nle - gravity
         if self.robot_adds_gravity:
             gravity = np.zeros_like(gravity)
         return ArmState(
-            tip_pos_m=tip.translation.copy(),
-            tip_rot=tip.rotation.copy(),
+            centre_pos_m=centre.translation.copy(),
+            tip_pos_m=d.oMf[self.tip_frame].translation.copy(),
+            tip_rot=centre.rotation.copy(),
             jacobian=jac.copy(),
             mass_matrix=mass,
             gravity_nm=gravity.copy(),
@@ -117,7 +124,7 @@ class ArmModel:
 
     def solve_ik(self, target_pos_m: np.ndarray, target_rot: np.ndarray, q_seed: np.ndarray,
                  iters: int = 200, tol: float = 1e-6) -> np.ndarray:
-        """Damped least-squares IK for the tool centre point (used at start-up to place the arm)."""
+        """Damped least-squares IK for the tool tip (used at start-up to place the arm)."""
         q = np.array(q_seed, dtype=float)
         target = pin.SE3(target_rot, np.asarray(target_pos_m, dtype=float))
         for _ in range(iters):

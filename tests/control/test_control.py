@@ -189,7 +189,8 @@ def test_pinocchio_model_matches_mujoco() -> None:
         s = arm.compute(q, dq)
         assert np.allclose(s.mass_matrix, full[np.ix_(dofs, dofs)], atol=1e-9)
         assert np.allclose(s.gravity_nm + s.coriolis_nm, d.qfrc_bias[dofs], atol=1e-9)
-        assert np.allclose(s.tip_pos_m, d.geom_xpos[robot.scene.tip_geom], atol=1e-12)  # the tip sphere's centre
+        assert np.allclose(s.tip_pos_m, d.site_xpos[robot.scene.tool_tip_site], atol=1e-12)
+        assert np.allclose(s.centre_pos_m, d.geom_xpos[robot.scene.tip_geom], atol=1e-12)  # the tip sphere's centre
 
 
 def test_contact_detector_hysteresis_does_not_chatter() -> None:
