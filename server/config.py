@@ -605,7 +605,10 @@ class ControllerConfig(_Section):
         True, description="the tangential impedance damps the tip's velocity against the reference's, not its absolute "
         "velocity (which drags the tool behind a moving reference and presses it sideways)"
     )
-    rot_feedforward_filter_s: float = Field(0.05, ge=0.0, description="low-pass of that feed-forward turn rate")
+    rot_feedforward_filter_s: float = Field(
+        0.1, ge=0.0, description="low-pass of that feed-forward turn rate: it carries the surface lock's noise (at "
+        "0.05 s the sliding RMS on a flat 50 kN/m plate was 0.100 N, at 0.1 s 0.088, measured)"
+    )
     k_null_nm_rad: float = 8.0
     d_null_nms_rad: float = 1.5
     tau_max_nm: tuple[float, ...] = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
