@@ -84,7 +84,7 @@ def test_steepest_incline_aligns_with_the_normal(steepest_incline: dict) -> None
 
 @pytest.mark.timeout(300)
 @pytest.mark.xfail(strict=True, reason="a target not reached: on a 30 deg incline at 10 kN/m the sliding force RMS is "
-                   "0.1004 N (target 0.1): +-0.2 N for ~0.3 s after each start and turn of the sweep, the admittance's "
+                   "0.102 N (target 0.1): +-0.2 N for ~0.3 s after each start and turn of the sweep, the admittance's "
                    "B_a (236 N s/m) times the depth drift a ~1 deg residual tilt gives at 50 mm/s, until the drift "
                    "integral has learnt it again")
 def test_steepest_incline_meets_every_target(steepest_incline: dict) -> None:
@@ -114,11 +114,12 @@ def test_tightest_curve_keeps_the_contact_every_step(tightest_curve: dict) -> No
 
 @pytest.mark.timeout(300)
 @pytest.mark.xfail(strict=True, reason="a target not reached: on R 0.1 m at 0.05 m/s the tool trails the normal by "
-                   "up to 7.6 deg in the first sweep (target 5), force RMS 0.20 N (target 0.1): the normal turns 29-33 "
-                   "deg/s from the sweep's start, before the curvature feed-forward is learnt, so the proportional "
-                   "alignment (5 /s) trails by ~6 deg and the tool its reference by 2.5 more. Learning the curvature "
-                   "from the measured normal's own turn rate as well (an LMS at 3 /s) cut the trail to 5.8 deg, but "
-                   "its noise doubled the sliding RMS on flat ground (0.032 -> 0.063 N at 2 kN/m, 0.1 m/s)")
+                   "up to 5.3 deg in the first sweep (target 5) and the force RMS is 0.19 N (target 0.1): the normal "
+                   "turns 29-33 deg/s from the sweep's first moment, before the curvature feed-forward is learnt, and "
+                   "the force errs by 0.3-0.45 N for ~0.3 s after each start and turn of the sweep, the admittance's "
+                   "B_a times the depth drift v sin(tilt) of the trailing tilt, until the drift integral has relearnt "
+                   "it. Reading the simulator's true normal instead does not mend it (2 kN/m, no delay: 4.3 deg, 0.19 N; "
+                   "at a sliding gain of 20 /s 3.0 deg, 0.21 N: a quicker turn kicks the force more)")
 def test_tightest_curve_meets_the_accuracy_targets(tightest_curve: dict) -> None:
     r = tightest_curve
     assert r["align_err_deg_sliding"] <= 5.0 and r["rms_force_err_n"] <= 0.1, _failures(r)
