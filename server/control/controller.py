@@ -21,7 +21,7 @@ decides what drives the normal depth reference z_d:
 The tangential reference is the operator's x-y (limited and filtered by ``reference``), frozen at
 the touch point while aligning and estimating so the estimate sees indentation only; the
 tangential impedance damps the tip's velocity against the reference's. The orientation follows
-the surface lock's reference with its curvature turn rate fed forward, and the joints' nominal
+the surface lock's reference with its turn rate fed forward, and the joints' nominal
 friction is fed forward along the reference's motion (``friction``).
 """
 
@@ -89,7 +89,7 @@ class Controller:
         # starts from the torque the arm holds still with: gravity, or zero where the robot adds it
         self.limiter = TorqueLimiter(c, self.dt_s, arm.gravity_nm if tau0_nm is None else tau0_nm, limits)
         self.compensation = ToolCompensation(cfg)
-        self._com_from_tip_m = self.compensation.com_m - np.array([0.0, 0.0, tip_offset_m(cfg)])  # sensor axes
+        self._com_from_centre_m = self.compensation.com_m - np.array([0.0, 0.0, centre_offset_m(cfg)])  # sensor axes
         self._tool_velocity: np.ndarray | None = None  # (v_com, omega) of the last period, world
         self._no_inertia = np.zeros(6)
         self._turn_rate_filter = LowPass(c.rot_feedforward_filter_s, self.dt_s)
@@ -111,9 +111,9 @@ class Controller:
         self.admittance = NormalAdmittance(self.gain_schedule.prior, c.force)
         self.estimator = StiffnessEstimator(c.estimator)
         self.estimate: StiffnessEstimate | None = None
-        self.hover_z_m = cfg.surface.height_m + c.hover_height_m
+        self.hover_z_m = centre_height_m(cfg, c.hover_height_m)
         self.admittance.hold(-self.hover_z_m)
-        self.reference = TangentialReference(c, arm.tip_pos_m[:2], self.dt_s)
+        self.reference = TangentialReference(c, arm.centre_pos_m[:2], self.dt_s)
         self._hold_xy: np.ndarray | None = None
         self._prev = (Mode.FREE, Phase.NONE)
         self._target_n = 0.0
@@ -158,7 +158,7 @@ class Controller:
         # acceleration into the loop (on stiff surfaces with a sensing delay the force error grows)
         align_wrench = wrench - self._inertia_filter(inertial) if self.tared else wrench
         align_force_w, align_moment_w = arm.sensor_rot @ align_wrench[:3], arm.sensor_rot @ align_wrench[3:]
-        z, zd = float(axis @ arm.tip_pos_m), float(axis @ twist[:3])
+        z, zd = float(axis @ arm.centre_pos_m), float(axis @ twist[:3])
 
         if self.machine.mode != Mode.ESTOP and self.torque_law.guard.must_stop(q, dq):
             log.error("joint speed over %.2f rad/s: emergency stop", c.dq_estop_rad_s)
@@ -176,19 +176,19 @@ class Controller:
         self._run_mode(t, arm, twist, z, f_n, align_force_w, align_moment_w)
 
         new_axis = self.alignment.axis  # alignment may have turned it: re-anchor the depth
-        self.admittance.shift(float((new_axis - axis) @ arm.tip_pos_m))
-        z, zd = float(new_axis @ arm.tip_pos_m), float(new_axis @ twist[:3])
+        self.admittance.shift(float((new_axis - axis) @ arm.centre_pos_m))
+        z, zd = float(new_axis @ arm.centre_pos_m), float(new_axis @ twist[:3])
         f_pd = self.admittance.pd_force(z, zd)
         ref_xy = self._tangential_ref(ref_xy_m, arm)
-        pos_ref = np.array([ref_xy[0], ref_xy[1], arm.tip_pos_m[2]])
-        omega_ff = self._turn_rate_filter(self.alignment.curvature_rate_rad_s) if c.rot_feedforward else None
+        pos_ref = np.array([ref_xy[0], ref_xy[1], arm.centre_pos_m[2]])
+        omega_ff = self._turn_rate_filter(self.alignment.omega_ref_rad_s) if c.rot_feedforward else None
         v_ref = self._reference_twist(ref_xy, new_axis, omega_ff)
         vel_ff = v_ref[:3] if c.ref_velocity_feedforward else None
         task = self.torque_law.wrench(arm, twist, new_axis, pos_ref, self.alignment.rot_ref, f_pd, omega_ff, vel_ff)
         jac = arm.jacobian
         dq_desired = jac.T @ np.linalg.solve(jac @ jac.T + self._jac_damping, v_ref)
         tau = self.limiter.apply(self.torque_law.torque(arm, q, dq, task, dq_desired))
-        ref_point = pos_ref + (self.admittance.z_d - z) * new_axis
+        ref_point = pos_ref + (self.admittance.z_d - z + self.cfg.tool.contact_radius_m) * new_axis  # its lowest point
         return self._output(tau, arm, ref_point, float(force_w @ new_axis), wrench)
 
     # ----- pieces -----------------------------------------------------------------------
@@ -220,7 +220,7 @@ class Controller:
         if not self.cfg.controller.force.tool_inertia_compensation:
             return self._no_inertia
         omega = twist[3:]
-        v_com = twist[:3] + cross3(omega, arm.sensor_rot @ self._com_from_tip_m)
+        v_com = twist[:3] + cross3(omega, arm.sensor_rot @ self._com_from_centre_m)
         prev, self._tool_velocity = self._tool_velocity, np.concatenate([v_com, omega])
         if prev is None:
             return self._no_inertia
@@ -256,7 +256,7 @@ class Controller:
             self._hold_xy = None
         elif mode == Mode.HOLD:
             self.admittance.hold(z - c.contact.retract_m)
-            self._hold_xy = arm.tip_pos_m[:2].copy()
+            self._hold_xy = arm.centre_pos_m[:2].copy()
         elif mode == Mode.FREE:
             self._hold_xy = None
             self.admittance.hold(self.admittance.z_d)
@@ -266,7 +266,7 @@ class Controller:
                 self.admittance.z0 = z
                 self._target_n = f_n
             if phase in (Phase.ALIGN, Phase.ESTIMATE) and self._hold_xy is None:
-                self._hold_xy = arm.tip_pos_m[:2].copy()
+                self._hold_xy = arm.centre_pos_m[:2].copy()
             if phase == Phase.ESTIMATE:
                 self.estimator.reset()
                 e = c.estimator
@@ -285,7 +285,7 @@ class Controller:
         dt = self.dt_s
         if mode == Mode.FREE:
             self._target_n = 0.0
-            hover = np.array([arm.tip_pos_m[0], arm.tip_pos_m[1], self.hover_z_m])
+            hover = np.array([arm.centre_pos_m[0], arm.centre_pos_m[1], self.hover_z_m])
             err = float(self.alignment.axis @ hover) - self.admittance.z_d
             speed = c.contact.lift_speed_m_s if err < 0 else c.contact.approach_speed_m_s  # out: fast
             step = min(abs(err), speed * dt)
@@ -335,7 +335,7 @@ class Controller:
         surface is known, or where it is not below, every approach is slow."""
         c = self.cfg.controller.contact
         if not self.machine.surface_known:
-            nominal = np.array([arm.tip_pos_m[0], arm.tip_pos_m[1], self.cfg.surface.height_m])
+            nominal = np.array([arm.centre_pos_m[0], arm.centre_pos_m[1], centre_height_m(self.cfg, 0.0)])
             if float(self.alignment.axis @ nominal) - self.admittance.z_d > c.approach_slow_zone_m:
                 return c.approach_fast_speed_m_s
         return c.approach_speed_m_s
@@ -394,16 +394,22 @@ class Controller:
         )
 
 
-def tip_offset_m(cfg: Config) -> float:
-    """F/T sensor to the tool tip along the tool axis (the controller's tool model)."""
-    return cfg.tool.shaft_length_m + cfg.tool.tip_radii_m[2]
+def centre_offset_m(cfg: Config) -> float:
+    """F/T sensor to the tool centre point, the tip sphere's centre, along the tool axis (the tool model)."""
+    return cfg.tool.shaft_length_m + cfg.tool.tip_radii_m[2] - cfg.tool.contact_radius_m
+
+
+def centre_height_m(cfg: Config, clearance_m: float) -> float:
+    """Height of the tool centre point with the tool straight down and its lowest point
+    ``clearance_m`` above the nominal surface."""
+    return cfg.surface.height_m + clearance_m + cfg.tool.contact_radius_m
 
 
 def alignment_lever_m(cfg: Config) -> float:
     """Sensor to the tip's centre of curvature (the tool model's rounded tip)."""
     if cfg.controller.align.lever_m > 0.0:
         return cfg.controller.align.lever_m
-    return tip_offset_m(cfg) - cfg.tool.contact_radius_m
+    return centre_offset_m(cfg)
 
 
 def home_configuration(cfg: Config, model: ArmModel) -> np.ndarray:

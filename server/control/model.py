@@ -5,6 +5,11 @@ computes kinematics and dynamics here, exactly as it would on a real Panda. An F
 same kinematics (its link masses differ: the model's mass matrix is then an approximation the
 controller tolerates, as it tolerates the simulator's plant mismatch).
 
+The controller's tool centre point is the centre of the tip's contact sphere, not its lowest
+point: turning the tool about the centre leaves the sphere where it is on the surface, where
+turning it about the lowest point lifts the centre by r (1 - cos tilt) and rolls the contact
+(at 30 kN/m a 2 deg tilt is 0.2 N), so every turn of the surface lock would kick the force.
+
 A real Franka adds gravity to the commanded torque itself (``Robot.adds_gravity``): built with
 ``robot_adds_gravity``, the model's ``gravity_nm`` is zero, so neither the torque law nor the
 e-stop's hold torque carries it and the torque-rate limiter starts from zero torque.
@@ -20,16 +25,18 @@ import pinocchio as pin
 from ..config import Config
 from ..robot.panda_description import ARM_JOINTS, HAND_BODY, panda_urdf_xml
 
-TOOL_TIP_FRAME = "tool_tip"
+TOOL_TIP_FRAME = "tool_tip"  # the tip's lowest point: what touches, what the console shows
+TOOL_CENTRE_FRAME = "tool_centre"  # the tip sphere's centre: the point the controller drives
 
 
 @dataclass
 class ArmState:
     """Model quantities at one joint state (world frame, tool tip)."""
 
-    tip_pos_m: np.ndarray  # (3,)
+    centre_pos_m: np.ndarray  # (3,) the tool centre point: the centre of the tip's contact sphere
+    tip_pos_m: np.ndarray  # (3,) the tip's lowest point, r further along the tool axis
     tip_rot: np.ndarray  # (3, 3) tool frame in world
-    jacobian: np.ndarray  # (6, 7) linear; angular, world-aligned at the tip
+    jacobian: np.ndarray  # (6, 7) linear; angular, world-aligned at the tool centre point
     mass_matrix: np.ndarray  # (7, 7)
     gravity_nm: np.ndarray  # (7,) the gravity torque the command carries (zero where the robot adds it)
     coriolis_nm: np.ndarray  # (7,) C(q, dq) dq
@@ -53,11 +60,15 @@ class ArmModel:
         hand = model.frames[model.getFrameId(HAND_BODY)]
         t = cfg.tool
         mount = hand.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, t.sensor_offset_m]))
-        from ..sim.scene import tool_inertia_diag, tool_tip_offset_m
+        from ..sim.scene import tool_centre_offset_m, tool_inertia_diag, tool_tip_offset_m
 
         inertia = pin.Inertia(t.mass_kg, np.array([0, 0, 0.5 * t.shaft_length_m]), np.diag(tool_inertia_diag(cfg)))
         model.appendBodyToJoint(hand.parentJoint, inertia, mount)
+        centre = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, tool_centre_offset_m(cfg)]))
         tip = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, tool_tip_offset_m(cfg)]))
+        self.centre_frame = model.addFrame(
+            pin.Frame(TOOL_CENTRE_FRAME, hand.parentJoint, hand.parentFrame, centre, pin.FrameType.OP_FRAME)
+        )
         self.tip_frame = model.addFrame(
             pin.Frame(TOOL_TIP_FRAME, hand.parentJoint, hand.parentFrame, tip, pin.FrameType.OP_FRAME)
         )
@@ -78,16 +89,17 @@ class ArmModel:
         m, d = self.model, self.data
         pin.computeAllTerms(m, d, q, dq)
         pin.updateFramePlacements(m, d)
-        jac = pin.getFrameJacobian(m, d, self.tip_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        tip = d.oMf[self.tip_frame]
+        jac = pin.getFrameJacobian(m, d, self.centre_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        centre = d.oMf[self.centre_frame]
         mass = np.triu(d.M) + np.triu(d.M, 1).T
         gravity = pin.computeGeneralizedGravity(m, d, q)
         coriolis = d.nle - gravity
         if self.robot_adds_gravity:
             gravity = np.zeros_like(gravity)
         return ArmState(
-            tip_pos_m=tip.translation.copy(),
-            tip_rot=tip.rotation.copy(),
+            centre_pos_m=centre.translation.copy(),
+            tip_pos_m=d.oMf[self.tip_frame].translation.copy(),
+            tip_rot=centre.rotation.copy(),
             jacobian=jac.copy(),
             mass_matrix=mass,
             gravity_nm=gravity.copy(),
