@@ -33,7 +33,8 @@ proportional loop's lag rate / gain, and since the feed-forward scales with v_t 
 with the sweep instead of having to be unlearnt. K is kept when still. The filtered estimate,
 which is ``filter_time_constant_s`` old, is turned on by K v_t over that time
 (``lead_filter_lag``). The torque law feeds the reference's turn rate ``omega_ref_rad_s``
-forward (the tool's orientation damps against it, filtered). Rotating a_ref about an axis across it keeps the tool's yaw.
+forward (the tool's orientation damps against it, filtered). Rotating a_ref about an axis
+across it keeps the tool's yaw.
 
 The wrench filter runs on every period in contact, whether or not the reference moves:
 restarted from a single noisy sample when a sweep began or turned round, it read the normal up

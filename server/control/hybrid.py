@@ -33,8 +33,9 @@ class HybridTorque:
     def wrench(self, arm: ArmState, twist: np.ndarray, axis: np.ndarray, pos_ref_m: np.ndarray,
                rot_ref: np.ndarray, force_normal_n: float, omega_ref_rad_s: np.ndarray | None = None,
                vel_ref_m_s: np.ndarray | None = None) -> np.ndarray:
-        """Task wrench at the tip (world frame): tangential impedance + normal force + orientation."""
-        w = self.impedance.wrench(arm.centre_pos_m, arm.tip_rot, twist, pos_ref_m, rot_ref, omega_ref_rad_s, vel_ref_m_s)
+        """Task wrench at the tool centre point (world frame): tangential impedance + normal force + orientation."""
+        w = self.impedance.wrench(arm.centre_pos_m, arm.tip_rot, twist, pos_ref_m, rot_ref, omega_ref_rad_s,
+                                  vel_ref_m_s)
         w[:3] = w[:3] - np.dot(w[:3], axis) * axis + force_normal_n * axis
         return w
 
