@@ -502,7 +502,9 @@ class AlignConfig(_Section):
         "the estimate's noise on to the tool"
     )
     sliding_quiet_gain_1_s: float = Field(
-        2.0, ge=0.0, description="the sliding gain while the tilt error is below sliding_quiet_deg"
+        0.5, ge=0.0, description="the sliding gain while the tilt error is below sliding_quiet_deg: on flat ground the "
+        "estimate's noise turns the tool, and each turn is a depth drift under the sweep (at 2 /s the sliding RMS on "
+        "a flat 50 kN/m plate was 0.088 N, at 0.5 /s 0.055, measured)"
     )
     sliding_quiet_deg: float = Field(1.0, ge=0.0, description="deg; below it the sliding gain is the quiet one")
     sliding_full_deg: float = Field(2.5, ge=0.0, description="deg; above it the sliding gain is the full one")

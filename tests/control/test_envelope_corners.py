@@ -83,10 +83,6 @@ def test_steepest_incline_aligns_with_the_normal(steepest_incline: dict) -> None
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.xfail(strict=True, reason="a target not reached: on a 30 deg incline at 10 kN/m the sliding force RMS is "
-                   "0.102 N (target 0.1): +-0.2 N for ~0.3 s after each start and turn of the sweep, the admittance's "
-                   "B_a (236 N s/m) times the depth drift a ~1 deg residual tilt gives at 50 mm/s, until the drift "
-                   "integral has learnt it again")
 def test_steepest_incline_meets_every_target(steepest_incline: dict) -> None:
     assert passed(steepest_incline), _failures(steepest_incline)
 
