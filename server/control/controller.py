@@ -89,7 +89,8 @@ class Controller:
         # starts from the torque the arm holds still with: gravity, or zero where the robot adds it
         self.limiter = TorqueLimiter(c, self.dt_s, arm.gravity_nm if tau0_nm is None else tau0_nm, limits)
         self.compensation = ToolCompensation(cfg)
-        self._com_from_centre_m = self.compensation.com_m - np.array([0.0, 0.0, centre_offset_m(cfg)])  # sensor axes
+        # the tool centre point to the tool's centre of mass, sensor axes
+        self._com_from_centre_m = self.compensation.com_m - np.array([0.0, 0.0, model.centre_offset_m])
         self._tool_velocity: np.ndarray | None = None  # (v_com, omega) of the last period, world
         self._no_inertia = np.zeros(6)
         self._turn_rate_filter = LowPass(c.rot_feedforward_filter_s, self.dt_s)
@@ -112,6 +113,7 @@ class Controller:
         self.estimator = StiffnessEstimator(c.estimator)
         self.estimate: StiffnessEstimate | None = None
         self.hover_z_m = centre_height_m(cfg, c.hover_height_m)
+        self._surface_centre_z_m = centre_height_m(cfg, 0.0)  # the centre with the tip on the nominal surface
         self.admittance.hold(-self.hover_z_m)
         self.reference = TangentialReference(c, arm.centre_pos_m[:2], self.dt_s)
         self._hold_xy: np.ndarray | None = None
@@ -335,7 +337,7 @@ class Controller:
         surface is known, or where it is not below, every approach is slow."""
         c = self.cfg.controller.contact
         if not self.machine.surface_known:
-            nominal = np.array([arm.centre_pos_m[0], arm.centre_pos_m[1], centre_height_m(self.cfg, 0.0)])
+            nominal = np.array([arm.centre_pos_m[0], arm.centre_pos_m[1], self._surface_centre_z_m])
             if float(self.alignment.axis @ nominal) - self.admittance.z_d > c.approach_slow_zone_m:
                 return c.approach_fast_speed_m_s
         return c.approach_speed_m_s
@@ -394,11 +396,6 @@ class Controller:
         )
 
 
-def centre_offset_m(cfg: Config) -> float:
-    """F/T sensor to the tool centre point, the tip sphere's centre, along the tool axis (the tool model)."""
-    return cfg.tool.shaft_length_m + cfg.tool.tip_radii_m[2] - cfg.tool.contact_radius_m
-
-
 def centre_height_m(cfg: Config, clearance_m: float) -> float:
     """Height of the tool centre point with the tool straight down and its lowest point
     ``clearance_m`` above the nominal surface."""
@@ -409,7 +406,9 @@ def alignment_lever_m(cfg: Config) -> float:
     """Sensor to the tip's centre of curvature (the tool model's rounded tip)."""
     if cfg.controller.align.lever_m > 0.0:
         return cfg.controller.align.lever_m
-    return centre_offset_m(cfg)
+    from ..sim.scene import tool_centre_offset_m  # the tool's geometry, as the model uses it
+
+    return tool_centre_offset_m(cfg)
 
 
 def home_configuration(cfg: Config, model: ArmModel) -> np.ndarray:

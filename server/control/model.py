@@ -64,7 +64,8 @@ class ArmModel:
 
         inertia = pin.Inertia(t.mass_kg, np.array([0, 0, 0.5 * t.shaft_length_m]), np.diag(tool_inertia_diag(cfg)))
         model.appendBodyToJoint(hand.parentJoint, inertia, mount)
-        centre = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, tool_centre_offset_m(cfg)]))
+        self.centre_offset_m = tool_centre_offset_m(cfg)  # F/T sensor to the tool centre point, along the tool axis
+        centre = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, self.centre_offset_m]))
         tip = mount * pin.SE3(np.eye(3), np.array([0.0, 0.0, tool_tip_offset_m(cfg)]))
         self.centre_frame = model.addFrame(
             pin.Frame(TOOL_CENTRE_FRAME, hand.parentJoint, hand.parentFrame, centre, pin.FrameType.OP_FRAME)

@@ -100,6 +100,16 @@ class SurfaceGeometry:
         return np.array([xy_m[0], xy_m[1], self.height_at(xy_m)])
 
 
+def contact_solref(s: SurfaceConfig) -> list[float]:
+    """MuJoCo solref of the surface contact: its time constant, critically damped."""
+    return [s.contact_timeconst_s, 1.0]
+
+
+def contact_solimp(s: SurfaceConfig) -> list[float]:
+    """MuJoCo solimp of the surface contact: the impedance rising over ``contact_width_m`` (see above)."""
+    return [s.contact_impedance_at_touch, s.contact_impedance, s.contact_width_m, 0.5, 2.0]
+
+
 def add_surface(spec: mujoco.MjSpec, s: SurfaceConfig, material: str) -> SurfaceGeometry:
     """Add the surface body, its spring joint and its contact geom; returns its geometry."""
     geo = SurfaceGeometry.from_config(s)
@@ -115,8 +125,7 @@ def add_surface(spec: mujoco.MjSpec, s: SurfaceConfig, material: str) -> Surface
     joint.damping = [2.0 * s.damping_ratio * math.sqrt(k * s.mass_kg), 0.0, 0.0]
     common = dict(
         name=SURFACE_GEOM, material=material, contype=1, conaffinity=1, condim=1, priority=1,
-        solref=[s.contact_timeconst_s, 1.0],
-        solimp=[s.contact_impedance_at_touch, s.contact_impedance, s.contact_width_m, 0.5, 2.0], density=0,
+        solref=contact_solref(s), solimp=contact_solimp(s), density=0,
     )
     half_t = s.thickness_m / 2
     if s.type in ("flat", "incline"):

@@ -22,6 +22,7 @@ import xml.etree.ElementTree as ET
 
 from ..config import Config
 from ..sim.scene import tool_centre_offset_m, tool_inertia_diag
+from ..sim.surfaces import contact_solimp, contact_solref
 
 HAND_BODY = "robot0_hand"
 FT_SITE = "ft_site"
@@ -75,6 +76,6 @@ def _add_plate(worldbody: ET.Element, cfg: Config) -> None:
                   damping=_v(2.0 * s.damping_ratio * math.sqrt(k * s.mass_kg)))
     ET.SubElement(body, "geom", name=SURFACE_GEOM, type="box", pos=_v(0, 0, -s.thickness_m / 2),
                   size=_v(s.size_xy_m[0] / 2, s.size_xy_m[1] / 2, s.thickness_m / 2), contype=CONTACT_BIT,
-                  conaffinity=CONTACT_BIT, condim="1", priority="1", solref=_v(s.contact_timeconst_s, 1.0),
-                  solimp=_v(s.contact_impedance_at_touch, s.contact_impedance, s.contact_width_m, 0.5, 2.0), density="0",
+                  conaffinity=CONTACT_BIT, condim="1", priority="1", solref=_v(*contact_solref(s)),
+                  solimp=_v(*contact_solimp(s)), density="0",
                   rgba=_v(*s.rgba))

@@ -141,7 +141,8 @@ def test_one_click_runs_c3_to_completion_with_the_result_card(browser, console):
     other_ctx, other = open_page(browser, console)  # a second tablet, not holding control: it watches
     other.wait_for_function("document.querySelector('[data-testid=trial-status]').textContent.includes('C3')",
                             timeout=10000)
-    assert other.locator("[data-testid=trial-pause]").is_hidden() and other.locator("[data-testid=trial-abort]").is_hidden()
+    assert other.locator("[data-testid=trial-pause]").is_hidden()
+    assert other.locator("[data-testid=trial-abort]").is_hidden()
     assert page.locator("[data-testid=trial-pause]").is_visible()
     other_ctx.close()
     card = page.locator("[data-testid=result-card]")
