@@ -600,16 +600,16 @@ class ControllerConfig(_Section):
     apparent_inertia_kgm2: float = 0.05
     rot_feedforward: bool = Field(
         True, description="the orientation damps its rate error against the surface lock's reference turn rate, not "
-        "the absolute rate (which holds the tool back by rate D_r / K_r: 2.7 deg behind a 0.1 m cylinder's normal "
-        "at 50 mm/s, measured)"
+        "the absolute rate, which holds the tool back by rate D_r / K_r (0.1 m cylinder, 2 kN/m, 50 mm/s: the tool "
+        "behind its reference by 1.56 deg on average and up to 3.3 without, 0.69 and 2.7 with, measured)"
     )
     ref_velocity_feedforward: bool = Field(
         True, description="the tangential impedance damps the tip's velocity against the reference's, not its absolute "
         "velocity (which drags the tool behind a moving reference and presses it sideways)"
     )
     rot_feedforward_filter_s: float = Field(
-        0.1, ge=0.0, description="low-pass of that feed-forward turn rate: it carries the surface lock's noise (at "
-        "0.05 s the sliding RMS on a flat 50 kN/m plate was 0.100 N, at 0.1 s 0.088, measured)"
+        0.1, ge=0.0, description="low-pass of that feed-forward turn rate: it carries the surface lock's noise (0.2 m "
+        "cylinder, 50 kN/m, 50 mm/s: sliding RMS 0.248 N at 0.05 s, 0.195 at 0.1 s, measured)"
     )
     k_null_nm_rad: float = 8.0
     d_null_nms_rad: float = 1.5
