@@ -14,7 +14,7 @@ import json
 import math
 
 # the episode module imports MuJoCo and Pinocchio: only when a check runs, not to build the CLI
-from .drivers import DRIVERS
+from .drivers import DRIVERS, LOCKS
 
 # (label, key, format, unit)
 ROWS: tuple[tuple[str, str, str, str], ...] = (
@@ -69,6 +69,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="sweep stroke length across the centre (default 0.10)")
     p.add_argument("--controller", choices=DRIVERS, default="adaptive",
                    help="adaptive (default), or a baseline: fixed gains, plain depth impedance")
+    p.add_argument("--lock", choices=LOCKS, default="wrench",
+                   help="surface lock: the controller's own (wrench), or, to see what bounds the accuracy, one "
+                   "reading the simulator's true normal or setting the reference to it while sliding (sim only)")
     p.add_argument("--robot", choices=["sim", "fr3", "panda"], default="sim",
                    help="sim (default: scored against the simulator's truth) or a real arm / the stand-in (measured)")
     p.add_argument("--robot-ip", help="the arm's address (fr3, panda)")
@@ -83,7 +86,7 @@ def scenario_from_args(args: argparse.Namespace):
         surface=args.surface, angle_deg=args.angle, axis_deg=args.axis, radius_m=args.radius,
         stiffness_n_per_m=args.stiffness, friction=args.friction, speed_m_s=args.speed,
         delay_ms=args.delay_ms, noise_n=args.noise, hold_s=args.hold, stroke_m=args.stroke,
-        driver=args.controller,
+        driver=args.controller, lock=args.lock,
     )
 
 
@@ -142,6 +145,8 @@ def json_safe(v):
 
 def run(args: argparse.Namespace) -> int:
     if getattr(args, "robot", "sim") != "sim":
+        if getattr(args, "lock", "wrench") != "wrench":
+            raise ValueError("--lock reads the simulator's ground truth: it runs with --robot sim only")
         from .hardware import run as run_hardware
 
         return run_hardware(args, list(getattr(args, "set", None) or []))

@@ -60,7 +60,8 @@ from ..control.controller import Controller, ControlOutput, home_configuration
 from ..control.model import ArmModel
 from ..sim.robot import SimRobot
 from ..sim.surfaces import SurfaceGeometry
-from .drivers import DRIVERS
+from .drivers import DRIVERS, LOCKS
+from .truth_lock import install_lock
 
 REF_ACCEL_M_S2 = 0.5  # reference acceleration at the start and end of each sweep segment
 LOSS_MIN_S = 0.005  # a contact loss lasts at least this long (shorter gaps count in separated_ms)
@@ -135,15 +136,8 @@ class Episode:
 
 
 def alignment_error_deg(robot: SimRobot, contact_point_m: np.ndarray) -> float:
-    """Angle (deg) between the tool axis and the analytic inward normal at the contact point.
-
-    The surface body has moved in along its spring; the point is moved back by that
-    displacement so the normal is the one of the surface where it is now.
-    """
-    geo = robot.scene.surface
-    rest_point = contact_point_m + robot.true_surface_displacement_m() * geo.slide_axis
-    inward = -geo.normal_at(rest_point)
-    cos = float(np.clip(np.dot(robot.true_tool_axis(), inward), -1.0, 1.0))
+    """Angle (deg) between the tool axis and the analytic inward normal at the contact point."""
+    cos = float(np.clip(np.dot(robot.true_tool_axis(), robot.true_inward_normal(contact_point_m)), -1.0, 1.0))
     return math.degrees(math.acos(cos))
 
 
@@ -192,12 +186,17 @@ class Scenario:
     hold_s: float = 2.0
     stroke_m: float = 0.10
     driver: str = "adaptive"
+    lock: str = "wrench"  # the surface lock: the controller's own, or one reading the truth (``truth_lock``)
     contact_timeout_s: float = 15.0
 
     def overrides(self, base: Config | None = None) -> list[str]:
         """Config overrides (``section.key=value``) for this scenario."""
         if self.driver not in DRIVERS:
             raise ValueError(f"driver must be one of {DRIVERS}, not {self.driver!r}")
+        if self.lock not in LOCKS:
+            raise ValueError(f"lock must be one of {LOCKS}, not {self.lock!r}")
+        if self.lock != "wrench" and self.driver == "impedance":
+            raise ValueError("the impedance baseline has no surface lock to replace")
         if self.speed_m_s <= 0 or self.stroke_m < 0 or self.hold_s < 0:
             raise ValueError("speed must be positive, stroke and hold not negative")
         out = [f"surface.type={self.surface}"]
@@ -250,6 +249,7 @@ def run_scenario(cfg: Config, sc: Scenario) -> dict:
     """Run one scored episode (``cfg`` already carries the scenario's overrides)."""
     wall0 = time.perf_counter()
     ep = new_episode(cfg, sc.driver, record=True)
+    install_lock(ep.controller, ep.robot, sc.lock)
     result: dict = {"scenario": asdict(sc), "error": None}
     try:
         while ep.phase != "regulate":

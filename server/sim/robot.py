@@ -148,10 +148,15 @@ class SimRobot:
         """How far the surface body has been pushed in along its spring joint (m, >= 0 when pressed)."""
         return -float(self.data.qpos[self.scene.surface_qpos_adr])
 
-    def true_surface_normal(self) -> np.ndarray:
-        """Analytic outward surface normal at the current contact (or under the tip)."""
-        _, _, point = self.true_contact()
-        return self.scene.surface.normal_at(point)
+    def true_inward_normal(self, contact_point_m: np.ndarray | None = None) -> np.ndarray:
+        """Analytic inward surface normal at a contact point (default: the current contact).
+
+        The surface body has moved in along its spring; the point is moved back by that
+        displacement so the normal is the one of the surface where it is now.
+        """
+        point = self.true_contact()[2] if contact_point_m is None else contact_point_m
+        geo = self.scene.surface
+        return -geo.normal_at(point + self.true_surface_displacement_m() * geo.slide_axis)
 
     def applied_torque_nm(self) -> np.ndarray:
         """The joint torques the motors are applying now (after the actuator limits)."""

@@ -61,3 +61,44 @@ def test_sweep_runs_across_the_cylinder_axis_and_baselines_run() -> None:
     r = run_scenario(cfg, sc)
     assert r["error"] is None and r["driver"] == "impedance" and r["k_est"] is None
     assert r["rms_force_err_n"] is not None and math.isfinite(r["rms_force_err_n"])
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return math.degrees(math.acos(min(1.0, abs(float(a @ b)))))
+
+
+@pytest.mark.parametrize("lock", ["true-normal", "true-reference"])
+def test_truth_locks_read_the_simulators_normal_while_sliding(lock: str) -> None:
+    from touchteleop.check.episode import Scenario, _segment, run_until_regulate, sweep_direction
+    from touchteleop.check.truth_lock import install_lock
+
+    sc = Scenario(surface="cylinder", radius_m=0.1, stiffness_n_per_m=3000.0, speed_m_s=0.05, lock=lock)
+    cfg = sc.config()
+    ep = run_until_regulate(cfg, 15.0)
+    install_lock(ep.controller, ep.robot, lock)
+    geo = ep.robot.scene.surface
+    start = ep.ref_xy.copy()
+    end = start + 0.03 * sweep_direction(geo)
+    gaps, turned = [], []
+    al = ep.controller.alignment
+    for p in _segment(start, end, sc.speed_m_s, 0.5, cfg.sim.timestep_s):
+        ep.ref_xy = p
+        ep.step()
+        if al.sliding:
+            truth = ep.robot.true_inward_normal()
+            seen = al.axis if lock == "true-reference" else al.normal_w
+            gaps.append(_angle_deg(seen, truth))
+            turned.append(_angle_deg(al.axis, np.array([0.0, 0.0, -1.0])))
+    assert len(gaps) > 200
+    assert max(turned) > 5.0  # 30 mm over a 0.1 m cylinder: the normal turns some 15 deg
+    # one period of motion separates the reading from the truth it is compared with
+    assert max(gaps) < 0.1, max(gaps)
+
+
+def test_a_truth_lock_needs_a_controller_with_a_surface_lock() -> None:
+    from touchteleop.check.episode import Scenario
+
+    with pytest.raises(ValueError, match="no surface lock"):
+        Scenario(driver="impedance", lock="true-normal").overrides()
+    with pytest.raises(ValueError, match="lock must be one of"):
+        Scenario(lock="psychic").overrides()

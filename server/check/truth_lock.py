@@ -1,0 +1,77 @@
+"""Surface locks that read the simulator's truth: what bounds the accuracy on a curve.
+
+A diagnostic for ``touchteleop check control --lock``, never a controller a robot runs: each
+replaces one part of the surface lock (``control.alignment``) with the simulator's ground truth,
+so an episode shows what is left of an error when that part is perfect.
+
+* ``true-normal``: the lock reads the analytic inward normal at the true contact point in place
+  of the wrench's estimate (no noise, no filter lag); its own loop (gains, curvature learning,
+  rate limits) runs as it is;
+* ``true-reference``: while sliding, the reference axis is the true normal every period and its
+  feed-forward turn rate the true normal's, so what is left is the arm following the reference
+  and the force loop under a curved path.
+
+With ``wrench`` the controller's own lock runs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ..control.alignment import SurfaceAlignment
+from ..control.baseline import DepthImpedance
+from ..control.controller import Controller
+from ..control.vec import cross3
+from ..sim.robot import SimRobot
+from .drivers import LOCKS
+
+
+class TrueNormalLock(SurfaceAlignment):
+    """The controller's lock, reading the true normal (unfiltered, so no lead for a filter's lag)."""
+
+    def __init__(self, base: SurfaceAlignment, robot: SimRobot) -> None:
+        cfg = base.cfg.model_copy(update={"lead_filter_lag": False})
+        super().__init__(cfg, base.lever_m, base.radius_m, base.dt_s, base.rot_ref)
+        self.robot = robot
+
+    def measured_normal(self, force_w: np.ndarray, moment_centre_w: np.ndarray) -> np.ndarray:
+        return self.robot.true_inward_normal()
+
+
+class TrueReferenceLock(SurfaceAlignment):
+    """The controller's lock when still; while sliding the reference is the true normal."""
+
+    def __init__(self, base: SurfaceAlignment, robot: SimRobot) -> None:
+        super().__init__(base.cfg, base.lever_m, base.radius_m, base.dt_s, base.rot_ref)
+        self.robot = robot
+        self._normal_prev: np.ndarray | None = None
+
+    def update(self, force_w: np.ndarray, moment_w: np.ndarray, tool_axis: np.ndarray,
+               tangential_velocity_w: np.ndarray, still_gain_1_s: float, may_slide: bool = True) -> float:
+        tilt = super().update(force_w, moment_w, tool_axis, tangential_velocity_w, still_gain_1_s, may_slide)
+        if not self.sliding:
+            self._normal_prev = None
+            return tilt
+        n = self.robot.true_inward_normal()
+        cross = cross3(self.axis, n)
+        sin_turn = float(np.linalg.norm(cross))
+        if sin_turn > 0.0:  # onto the normal about an axis across the tool: no yaw
+            self.rot_ref = pin.exp3(cross / sin_turn * math.asin(min(sin_turn, 1.0))) @ self.rot_ref
+        prev, self._normal_prev = self._normal_prev, n
+        self.omega_ref_rad_s[:] = 0.0 if prev is None else cross3(prev, n) / self.dt_s
+        return tilt
+
+
+def install_lock(controller: Controller | DepthImpedance, robot: SimRobot, lock: str) -> None:
+    """Replace the controller's surface lock by a truth-reading one (``wrench`` keeps its own)."""
+    if lock not in LOCKS:
+        raise ValueError(f"lock must be one of {LOCKS}, not {lock!r}")
+    if lock != "wrench" and not isinstance(controller, Controller):
+        raise ValueError("the impedance baseline has no surface lock to replace")
+    if lock == "true-normal":
+        controller.alignment = TrueNormalLock(controller.alignment, robot)
+    elif lock == "true-reference":
+        controller.alignment = TrueReferenceLock(controller.alignment, robot)
