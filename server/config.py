@@ -392,7 +392,12 @@ class ForceConfig(_Section):
     target_profile: tuple[tuple[float, float], ...] = Field(
         (), description="optional (t_s, force_n) knots, piecewise linear from the end of estimation"
     )
-    alpha: float = Field(1.0, gt=0.0, description="Kp = alpha k_est")
+    alpha: float = Field(
+        12.0, gt=0.0, description="Kp = alpha k_est (within kp_min, kp_max): the contact feels k / (Kp + k) of the "
+        "arm's own disturbances (unmodelled joint friction and inertia, the tool's turn), so a stiff inner loop keeps "
+        "them off it; on the 0.1 m cylinder at 2 kN/m and 50 mm/s the sliding RMS was 0.177 N at 1, 0.093 at 4, "
+        "0.068 at 12 (measured)"
+    )
     zeta: float = Field(1.0, ge=0.7, le=1.0, description="inner-loop damping ratio")
     nominal_stiffness_n_per_m: float = Field(3000.0, gt=0.0, description="design stiffness of the prior gains")
     prior_stiffness_min_n_per_m: float = Field(
@@ -424,7 +429,11 @@ class ForceConfig(_Section):
         0.15, ge=0.0, lt=1.0, description="after estimation the gains hold k_est (1 +- this)"
     )
     kp_min_n_per_m: float = Field(300.0, gt=0.0)
-    kp_max_n_per_m: float = Field(20000.0, gt=0.0)
+    kp_max_n_per_m: float = Field(
+        20000.0, gt=0.0, description="the stiffest inner loop; stiffer helped the stiff curved rows in simulation "
+        "(the 0.1 m cylinder at 50 kN/m, 5 ms: 0.243 N at 60 kN/m), but the simulator has no joint elasticity or "
+        "torque latency, so a stiffer loop is not known to hold on an arm"
+    )
     filter_time_constant_s: float = Field(0.01, ge=0.0, description="tau_filter = M_a / B_a")
     k_a_n_per_m: float = Field(0.0, ge=0.0, description="admittance spring; > 0 leaves a steady force error")
     drift_integral_ratio: float = Field(
@@ -498,7 +507,7 @@ class AlignConfig(_Section):
     lever_m: float = Field(0.0, ge=0.0, description="sensor to the tip's centre of curvature; 0 = from the tool")
     rate_gain_1_s: float = Field(8.0, gt=0.0, description="tilt rate per radian of tilt error while still")
     sliding_gain_1_s: float = Field(
-        10.0, ge=0.0, description="the same while sliding (0 = hold); higher follows the normal sooner but passes "
+        15.0, ge=0.0, description="the same while sliding (0 = hold); higher follows the normal sooner but passes "
         "the estimate's noise on to the tool"
     )
     sliding_quiet_gain_1_s: float = Field(
@@ -526,7 +535,7 @@ class AlignConfig(_Section):
         "turns at 33 deg/s under a 50 mm/s sweep, 66 at 0.1 m/s)"
     )
     sliding_integral_1_s2: float = Field(
-        25.0, ge=0.0, description="1/s^2; learning gain of the curvature feed-forward K v_t while sliding (an "
+        56.25, ge=0.0, description="1/s^2; learning gain of the curvature feed-forward K v_t while sliding (an "
         "integral under a steady sweep; sliding_gain^2/4 = critically damped, 0 = off)"
     )
     deadband_deg: float = Field(0.3, ge=0.0)

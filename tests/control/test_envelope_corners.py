@@ -109,13 +109,6 @@ def test_tightest_curve_keeps_the_contact_every_step(tightest_curve: dict) -> No
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.xfail(strict=True, reason="a target not reached: on R 0.1 m at 0.05 m/s the tool trails the normal by "
-                   "up to 5.4 deg in the first sweep (target 5) and the force RMS is 0.19 N (target 0.1): the normal "
-                   "turns 29-33 deg/s from the sweep's first moment, before the curvature feed-forward is learnt, and "
-                   "the force errs by 0.3-0.45 N for ~0.3 s after each start and turn of the sweep, the admittance's "
-                   "B_a times the depth drift v sin(tilt) of the trailing tilt, until the drift integral has relearnt "
-                   "it. Reading the simulator's true normal instead does not mend it (2 kN/m, no delay: 4.4 deg, "
-                   "0.18 N; at a sliding gain of 20 /s 3.0 deg, 0.21 N: a quicker turn kicks the force more)")
 def test_tightest_curve_meets_the_accuracy_targets(tightest_curve: dict) -> None:
     r = tightest_curve
     assert r["align_err_deg_sliding"] <= 5.0 and r["rms_force_err_n"] <= 0.1, _failures(r)
