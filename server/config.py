@@ -431,8 +431,8 @@ class ForceConfig(_Section):
     kp_min_n_per_m: float = Field(300.0, gt=0.0)
     kp_max_n_per_m: float = Field(
         20000.0, gt=0.0, description="the stiffest inner loop; stiffer helped the stiff curved rows in simulation "
-        "(the 0.1 m cylinder at 50 kN/m, 5 ms: 0.243 N at 60 kN/m), but the simulator has no joint elasticity or "
-        "torque latency, so a stiffer loop is not known to hold on an arm"
+        "(the 0.1 m cylinder at 50 kN/m, 5 ms: 0.286 N at 20 kN/m, 0.236 at 60), but the simulator has no joint "
+        "elasticity or torque latency, so a stiffer loop is not known to hold on an arm"
     )
     filter_time_constant_s: float = Field(0.01, ge=0.0, description="tau_filter = M_a / B_a")
     k_a_n_per_m: float = Field(0.0, ge=0.0, description="admittance spring; > 0 leaves a steady force error")
@@ -513,7 +513,7 @@ class AlignConfig(_Section):
     sliding_quiet_gain_1_s: float = Field(
         0.5, ge=0.0, description="the sliding gain while the tilt error is below sliding_quiet_deg: on flat ground the "
         "estimate's noise turns the tool, and each turn is a depth drift under the sweep (at 2 /s the sliding RMS on "
-        "a flat 50 kN/m plate was 0.088 N, at 0.5 /s 0.055, measured)"
+        "a flat 50 kN/m plate was 0.108 N, at 0.5 /s 0.086, measured)"
     )
     sliding_quiet_deg: float = Field(1.0, ge=0.0, description="deg; below it the sliding gain is the quiet one")
     sliding_full_deg: float = Field(2.5, ge=0.0, description="deg; above it the sliding gain is the full one")
@@ -610,7 +610,7 @@ class ControllerConfig(_Section):
     rot_feedforward: bool = Field(
         True, description="the orientation damps its rate error against the surface lock's reference turn rate, not "
         "the absolute rate, which holds the tool back by rate D_r / K_r (0.1 m cylinder, 2 kN/m, 50 mm/s: the tool "
-        "behind its reference by 1.56 deg on average and up to 3.3 without, 0.69 and 2.7 with, measured)"
+        "behind its reference by 1.59 deg on average and up to 4.0 without, 0.77 and 3.0 with, measured)"
     )
     ref_velocity_feedforward: bool = Field(
         True, description="the tangential impedance damps the tip's velocity against the reference's, not its absolute "
@@ -618,7 +618,7 @@ class ControllerConfig(_Section):
     )
     rot_feedforward_filter_s: float = Field(
         0.1, ge=0.0, description="low-pass of that feed-forward turn rate: it carries the surface lock's noise (0.2 m "
-        "cylinder, 50 kN/m, 50 mm/s: sliding RMS 0.248 N at 0.05 s, 0.195 at 0.1 s, measured)"
+        "cylinder, 50 kN/m, 50 mm/s: sliding RMS 0.204 N at 0.05 s, 0.188 at 0.1 s, measured)"
     )
     k_null_nm_rad: float = 8.0
     d_null_nms_rad: float = 1.5

@@ -91,6 +91,10 @@ class NormalAdmittance:
         self.zd_d, self.drift_m_s = speed_m_s, 0.0
         self.z_d += speed_m_s * dt_s
 
+    def pause(self) -> None:
+        """Stop the reference where it is for a period, keeping what the drift integral has learnt."""
+        self.zd_d = 0.0
+
     def hold(self, z_d_m: float) -> None:
         """Stop the reference at a depth."""
         self.z_d, self.zd_d, self.drift_m_s = z_d_m, 0.0, 0.0

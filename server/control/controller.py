@@ -14,7 +14,8 @@ decides what drives the normal depth reference z_d:
   ``ramp_settle_s`` still), the force ramp of the stiffness estimator, then gains from k_est;
   until then the gains are the prior's, which hold the stability bound on every stiffness the
   controller accepts (``gains``, ``bound``); with the estimator off they stay;
-* contact / regulate: the admittance holds F* (or its profile) while the operator steers;
+* contact / regulate: the admittance holds F* (or its profile) while the operator steers, and stops
+  its reference while the force reads under the release threshold (no chasing a surface that went);
 * hold: after a contact loss, back off ``retract_m`` and stand still, then re-approach;
 * estop: gravity and joint braking only (latched).
 
@@ -117,6 +118,7 @@ class Controller:
         self.admittance.hold(-self.hover_z_m)
         self.reference = TangentialReference(c, arm.centre_pos_m[:2], self.dt_s)
         self._hold_xy: np.ndarray | None = None
+        self._retract_z_m = 0.0  # where a hold backs off to (depth)
         self._prev = (Mode.FREE, Phase.NONE)
         self._target_n = 0.0
         self._target_from_n = 0.0
@@ -257,7 +259,10 @@ class Controller:
             self._approach_start_m = z
             self._hold_xy = None
         elif mode == Mode.HOLD:
-            self.admittance.hold(z - c.contact.retract_m)
+            # stop pressing where the tool is, then walk back off (``_run_mode``): a step back would be clipped
+            # to the inner PD's force limit, 1 mm at 20 kN/m
+            self.admittance.hold(z)
+            self._retract_z_m = z - c.contact.retract_m
             self._hold_xy = arm.centre_pos_m[:2].copy()
         elif mode == Mode.FREE:
             self._hold_xy = None
@@ -288,15 +293,13 @@ class Controller:
         if mode == Mode.FREE:
             self._target_n = 0.0
             hover = np.array([arm.centre_pos_m[0], arm.centre_pos_m[1], self.hover_z_m])
-            err = float(self.alignment.axis @ hover) - self.admittance.z_d
-            speed = c.contact.lift_speed_m_s if err < 0 else c.contact.approach_speed_m_s  # out: fast
-            step = min(abs(err), speed * dt)
-            self.admittance.hold(self.admittance.z_d + math.copysign(step, err))
+            self._walk_depth_to(float(self.alignment.axis @ hover))
             return
         if mode == Mode.APPROACH:
             self.admittance.move(self._approach_speed(arm), dt)
             return
         if mode == Mode.HOLD:
+            self._walk_depth_to(self._retract_z_m)
             return
         axis = self.alignment.axis
         v_t = twist[:3] - float(twist[:3] @ axis) * axis
@@ -317,9 +320,20 @@ class Controller:
             previous_n = self._target_n
             self._target_n = self._regulate_target(t)
             self.alignment.update(force_w, moment_w, arm.tip_rot[:, 2], v_t, c.align.still_gain_1_s)
-            self.admittance.step_force(self._target_n - f_n, dt, self._target_depth_rate(previous_n))
+            if f_n < c.contact.release_n:  # the surface went away or bounced off: no chasing it while the mode
+                self.admittance.pause()  # machine decides (a stiff inner loop follows a chase at full speed)
+            else:
+                self.admittance.step_force(self._target_n - f_n, dt, self._target_depth_rate(previous_n))
             return
         self.admittance.step_force(self._target_n - f_n, dt)
+
+    def _walk_depth_to(self, z_m: float) -> None:
+        """Move the depth reference toward a depth and hold it there: out at the lift speed, in at the approach's."""
+        c = self.cfg.controller.contact
+        err = z_m - self.admittance.z_d
+        speed = c.lift_speed_m_s if err < 0 else c.approach_speed_m_s
+        step = min(abs(err), speed * self.dt_s)
+        self.admittance.hold(self.admittance.z_d + math.copysign(step, err))
 
     def _target_depth_rate(self, previous_n: float) -> float:
         """The depth rate (m/s) a moving force target asks for once the surface is known: dF*/dt times the
