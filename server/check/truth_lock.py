@@ -16,17 +16,14 @@ With ``wrench`` the controller's own lock runs.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pinocchio as pin
 
 from ..control.alignment import SurfaceAlignment
 from ..control.baseline import DepthImpedance
 from ..control.controller import Controller
-from ..control.vec import cross3
+from ..control.vec import cross3, rotation_onto
 from ..sim.robot import SimRobot
-from .drivers import LOCKS
 
 
 class TrueNormalLock(SurfaceAlignment):
@@ -56,22 +53,17 @@ class TrueReferenceLock(SurfaceAlignment):
             self._normal_prev = None
             return tilt
         n = self.robot.true_inward_normal()
-        cross = cross3(self.axis, n)
-        sin_turn = float(np.linalg.norm(cross))
-        if sin_turn > 0.0:  # onto the normal about an axis across the tool: no yaw
-            self.rot_ref = pin.exp3(cross / sin_turn * math.asin(min(sin_turn, 1.0))) @ self.rot_ref
+        self.rot_ref = pin.exp3(rotation_onto(self.axis, n)[0]) @ self.rot_ref
         prev, self._normal_prev = self._normal_prev, n
         self.omega_ref_rad_s[:] = 0.0 if prev is None else cross3(prev, n) / self.dt_s
         return tilt
 
 
 def install_lock(controller: Controller | DepthImpedance, robot: SimRobot, lock: str) -> None:
-    """Replace the controller's surface lock by a truth-reading one (``wrench`` keeps its own)."""
-    if lock not in LOCKS:
-        raise ValueError(f"lock must be one of {LOCKS}, not {lock!r}")
-    if lock != "wrench" and not isinstance(controller, Controller):
-        raise ValueError("the impedance baseline has no surface lock to replace")
-    if lock == "true-normal":
-        controller.alignment = TrueNormalLock(controller.alignment, robot)
-    elif lock == "true-reference":
-        controller.alignment = TrueReferenceLock(controller.alignment, robot)
+    """Replace the controller's surface lock by a truth-reading one (``wrench`` keeps its own); the
+    scenario has checked the name and that the driver has a lock (``Scenario.overrides``)."""
+    if lock != "wrench":
+        controller.alignment = TRUTH_LOCKS[lock](controller.alignment, robot)
+
+
+TRUTH_LOCKS = {"true-normal": TrueNormalLock, "true-reference": TrueReferenceLock}

@@ -50,7 +50,7 @@ import pinocchio as pin
 
 from ..config import AlignConfig
 from .filters import LowPass
-from .vec import cross3
+from .vec import cross3, rotation_onto
 
 
 class SurfaceAlignment:
@@ -135,13 +135,11 @@ class SurfaceAlignment:
         if self.sliding and c.lead_filter_lag:  # the filtered normal is tau old: turn it on by K v_t tau
             n_hat = pin.exp3(self.turn_per_m @ tangential_velocity_w * c.filter_time_constant_s) @ n_hat
         self.normal_w = n_hat
-        cross = cross3(self.axis, n_hat)
-        sin_tilt = float(np.linalg.norm(cross))
-        self.tilt_rad = math.asin(min(sin_tilt, 1.0))
+        turn, self.tilt_rad = rotation_onto(self.axis, n_hat)
         gain = self.sliding_gain(self.tilt_rad) if self.sliding else still_gain_1_s
         if gain == 0.0:
             return self.tilt_rad
-        error = cross / sin_tilt * self.tilt_rad if self.tilt_rad > math.radians(c.deadband_deg) else np.zeros(3)
+        error = turn if self.tilt_rad > math.radians(c.deadband_deg) else np.zeros(3)
         limit = self.rate_limit_rad_s(f_n) if self.sliding else math.radians(c.rate_max_deg_s)
         feedforward = np.zeros(3)
         if self.sliding:  # adaptive curvature: the turn rate a curve asks for is K v_t, learnt from the error
