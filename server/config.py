@@ -627,6 +627,15 @@ class ControllerConfig(_Section):
     ref_filter_tau_s: float = Field(0.02, ge=0.0, description="first-order filter of the tangential reference")
     ref_speed_max_m_s: float = Field(0.1, gt=0.0, description="tangential reference speed limit (control.reference)")
     ref_accel_max_m_s2: float = Field(2.0, gt=0.0, description="tangential reference acceleration limit")
+    curve_turn_max_deg_s: float = Field(
+        30.0, ge=0.0, description="deg/s; on a curve the reference slows so the surface normal turns at most this "
+        "fast under the tool (speed <= this / the learnt curvature; 0 = off). The surface lock follows 29 deg/s "
+        "(a 0.1 m cylinder under 50 mm/s) within 5 deg; at 57 deg/s (0.1 m/s) it lost contact from 30 kN/m"
+    )
+    curve_radius_min_m: float = Field(
+        0.1, gt=0.0, description="the tightest curve the controller is specified for: at the start of a contact, "
+        "until the surface lock's curvature learning has settled, the surface is taken to curve this tightly"
+    )
     joint_limit_margin_rad: float = Field(0.1, gt=0.0, description="repulsion starts this far from a limit")
     joint_limit_k_nm_rad: float = Field(40.0, ge=0.0, description="repulsion stiffness inside the margin")
     dq_soft_rad_s: float = Field(1.5, gt=0.0, description="extra joint damping above this speed")

@@ -15,7 +15,9 @@ A scored episode (``run_scenario``) is
 4. **stroke**: a straight stroke of ``stroke_m`` back across the centre at the sweep speed,
    across the tilt axis of an incline and across the axis of a cylinder.
 
-The reference moves on a trapezoidal speed profile (``REF_ACCEL_M_S2``). What is scored is
+The reference moves on a trapezoidal speed profile (``REF_ACCEL_M_S2``), and each segment
+waits at its end until the controller's own reference is there (the controller slows it on a
+tight curve, ``curve_turn_max_deg_s``). What is scored is
 the simulator's own account (``SimRobot.true_*``), never the controller's reading:
 
 * ``k_true``: the spring stiffness (at the crest of a curved surface the normal stiffness is
@@ -37,6 +39,7 @@ the simulator's own account (``SimRobot.true_*``), never the controller's readin
   true contact point (the surface's displacement on its spring taken out), mean over the
   last ``STATIC_WINDOW_S`` of the hold; ``align_err_deg_sliding``: its maximum over lead-in
   and stroke (``..._sliding_mean`` its mean);
+* ``speed_sliding_max_m_s``: the tip's fastest travel over ``SPEED_WINDOW_S`` while sliding;
 * ``max_torque_nm``, ``max_torque_rate_nm_s``: the largest applied joint torque (after the
   actuator limits) and its largest change per step, over the whole episode.
 
@@ -66,6 +69,8 @@ from .truth_lock import install_lock
 REF_ACCEL_M_S2 = 0.5  # reference acceleration at the start and end of each sweep segment
 LOSS_MIN_S = 0.005  # a contact loss lasts at least this long (shorter gaps count in separated_ms)
 PEAK_FILTER_S = 0.010  # peak_force_10ms_n: peak of the 10 ms moving mean (impact spikes averaged)
+SPEED_WINDOW_S = 0.02  # sliding speed: the tip's travel over this long
+ARRIVE_TIMEOUT_S = 2.0  # longest wait for the controller's reference to reach a segment's end
 STATIC_WINDOW_S = 0.5  # static alignment: mean over the end of the hold
 SETTLE_BAND = 0.05  # +-5 % of F*
 IMPEDANCE_FIRST_TOUCH_S = 0.5  # its first touch: the descent plus this long at full depth
@@ -91,6 +96,7 @@ class Episode:
     modes: list[str] = field(default_factory=list)
     true_force_n: list[float] = field(default_factory=list)
     tip_z_m: list[float] = field(default_factory=list)
+    tip_pos_m: list[np.ndarray] = field(default_factory=list)
     labels: list[str] = field(default_factory=list)
     align_err_deg: list[float] = field(default_factory=list)
     target_force_n: list[float] = field(default_factory=list)
@@ -125,6 +131,7 @@ class Episode:
             self.labels.append(self.label)
             self.target_force_n.append(out.target_force_n)
             self.align_err_deg.append(alignment_error_deg(self.robot, point))
+            self.tip_pos_m.append(self.robot.true_tip_pos())
         else:
             self.true_force_n.append(self.robot.true_contact_force_n())
         self.tip_z_m.append(float(self.robot.true_tip_pos()[2]))
@@ -270,6 +277,10 @@ def run_scenario(cfg: Config, sc: Scenario) -> dict:
             for p in _segment(p0, p1, sc.speed_m_s, REF_ACCEL_M_S2, dt):
                 ep.ref_xy = p
                 ep.step()
+            for _ in range(int(ARRIVE_TIMEOUT_S / dt)):  # a reference slowed on a curve is still on its way
+                if ep.controller.reference.arrived(p1):
+                    break
+                ep.step()
     except RuntimeError as exc:
         result["error"] = str(exc)
         i_regulate = i_hold_end = None
@@ -351,12 +362,15 @@ def score(ep: Episode, cfg: Config, i_regulate: int | None, i_hold_end: int | No
         static = float(align[i_hold_end - n_static:i_hold_end].mean())
 
     sliding = np.isin(labels, ("lead_in", "stroke"))
-    rms = mx = align_slide = align_slide_mean = mean_slide = min_slide = None
+    rms = mx = align_slide = align_slide_mean = mean_slide = min_slide = speed_slide = None
     if sliding.any():
         err = force[sliding] - target
         rms, mx = float(np.sqrt(np.mean(err**2))), float(np.abs(err).max())
         mean_slide, min_slide = float(force[sliding].mean()), float(force[sliding].min())
         align_slide, align_slide_mean = float(align[sliding].max()), float(align[sliding].mean())
+        tip = np.asarray(ep.tip_pos_m)[sliding]
+        n = min(max(int(round(SPEED_WINDOW_S / dt)), 1), len(tip) - 1)
+        speed_slide = float(np.linalg.norm(tip[n:] - tip[:-n], axis=1).max()) / (n * dt) if n > 0 else 0.0
 
     losses, separated_ms = 0, 0.0
     if i_touch is not None:
@@ -388,6 +402,7 @@ def score(ep: Episode, cfg: Config, i_regulate: int | None, i_hold_end: int | No
         "max_force_err_n": mx,
         "mean_force_sliding_n": mean_slide,
         "min_force_sliding_n": min_slide,
+        "speed_sliding_max_m_s": speed_slide,
         "contact_losses": losses,
         "separated_ms": separated_ms,
         "controller_losses": machine.losses if machine is not None else None,

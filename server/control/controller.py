@@ -42,6 +42,7 @@ from .bound import LoopTiming
 from .contact import Mode, ModeMachine, Phase
 from .filters import LowPass, RunningStats
 from .gains import GainSchedule
+from .governor import CurveGovernor
 from .hybrid import HybridTorque
 from .limits import TorqueLimiter
 from .model import ArmModel
@@ -117,6 +118,7 @@ class Controller:
         self._surface_centre_z_m = centre_height_m(cfg, 0.0)  # the centre with the tip on the nominal surface
         self.admittance.hold(-self.hover_z_m)
         self.reference = TangentialReference(c, arm.centre_pos_m[:2], self.dt_s)
+        self.governor = CurveGovernor(c)
         self._hold_xy: np.ndarray | None = None
         self._retract_z_m = 0.0  # where a hold backs off to (depth)
         self._prev = (Mode.FREE, Phase.NONE)
@@ -268,6 +270,8 @@ class Controller:
             self._hold_xy = None
             self.admittance.hold(self.admittance.z_d)
         elif mode == Mode.CONTACT:
+            if self._prev[0] != Mode.CONTACT:
+                self.governor.start(self.alignment.sliding_s)
             if self._prev[0] == Mode.APPROACH:  # bumpless: z_d stays, the descent stops
                 self.admittance.reset(self.admittance.z_d)
                 self.admittance.z0 = z
@@ -394,8 +398,14 @@ class Controller:
         self.machine.estimation_done(t)
 
     def _tangential_ref(self, ref_xy_m: np.ndarray, arm) -> np.ndarray:
-        """Operator reference, limited and filtered (``reference``); the touch point while it is held."""
-        return self.reference.step(self._hold_xy if self._hold_xy is not None else ref_xy_m)
+        """Operator reference, limited (``reference``, slower on a curve: ``governor``) and filtered; the touch
+        point while it is held."""
+        goal = self._hold_xy if self._hold_xy is not None else ref_xy_m
+        limit = None  # off the surface a curve does not matter
+        if self.machine.mode == Mode.CONTACT:
+            limit = self.governor.speed_limit_m_s(self.alignment.turn_per_m, self.reference.heading(goal),
+                                                  self.alignment.sliding_s)
+        return self.reference.step(goal, limit)
 
     def _output(self, tau: np.ndarray, arm, ref_point: np.ndarray, f_n: float, wrench: np.ndarray) -> ControlOutput:
         return ControlOutput(

@@ -32,7 +32,9 @@ class ReferenceLimiter:
         self.pos = np.array(start_xy_m, dtype=float)[:2]
         self.vel = np.zeros(2)
 
-    def step(self, target_xy_m: np.ndarray, dt_s: float) -> np.ndarray:
+    def step(self, target_xy_m: np.ndarray, dt_s: float, speed_max_m_s: float | None = None) -> np.ndarray:
+        """One tick toward the target, at most ``speed_max_m_s`` if given (never above ``v_max``)."""
+        v_max = self.v_max if speed_max_m_s is None else min(speed_max_m_s, self.v_max)
         err = np.asarray(target_xy_m) - self.pos
         dist = float(np.linalg.norm(err))
         if dist < ARRIVED_M and float(np.linalg.norm(self.vel)) < self.a_max * dt_s:
@@ -45,7 +47,7 @@ class ReferenceLimiter:
         # velocity the last tick can only kill with a jump of ~10 x a_max.)
         a_dt = self.a_max * dt_s
         n_ticks = math.sqrt(0.25 + 2 * dist / (a_dt * dt_s)) - 0.5
-        speed = min(self.v_max, a_dt * n_ticks)
+        speed = min(v_max, a_dt * n_ticks)
         v_des = err / dist * speed if dist > 0 else np.zeros(2)
         dv = v_des - self.vel
         dv_norm = float(np.linalg.norm(dv))
@@ -74,6 +76,16 @@ class TangentialReference:
         """Where the limited reference is now (before the filter): where a held reference stops."""
         return self.limiter.pos
 
-    def step(self, goal_xy_m: np.ndarray) -> np.ndarray:
-        """One control period toward the goal; returns the filtered reference."""
-        return self._filter(self.limiter.step(goal_xy_m, self.dt_s))
+    def step(self, goal_xy_m: np.ndarray, speed_max_m_s: float | None = None) -> np.ndarray:
+        """One control period toward the goal (at most ``speed_max_m_s`` if given); returns the filtered reference."""
+        return self._filter(self.limiter.step(goal_xy_m, self.dt_s, speed_max_m_s))
+
+    def arrived(self, goal_xy_m: np.ndarray) -> bool:
+        """The limited reference stands on the goal."""
+        return bool(np.array_equal(self.limiter.pos, goal_xy_m)) and not self.limiter.vel.any()
+
+    def heading(self, goal_xy_m: np.ndarray) -> np.ndarray:
+        """Unit x-y direction the reference moves in (toward the goal from rest); zero when there."""
+        d = self.limiter.vel if self.limiter.vel.any() else np.asarray(goal_xy_m, dtype=float) - self.limiter.pos
+        n = float(np.linalg.norm(d))
+        return d / n if n > 0.0 else np.zeros(2)

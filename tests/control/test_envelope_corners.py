@@ -112,3 +112,14 @@ def test_tightest_curve_keeps_the_contact_every_step(tightest_curve: dict) -> No
 def test_tightest_curve_meets_the_accuracy_targets(tightest_curve: dict) -> None:
     r = tightest_curve
     assert r["align_err_deg_sliding"] <= 5.0 and r["rms_force_err_n"] <= 0.1, _failures(r)
+
+
+@pytest.mark.timeout(300)
+def test_tightest_curve_at_the_highest_speed_keeps_contact_by_slowing() -> None:
+    """A 0.1 m cylinder asked for at 0.1 m/s on the stiffest surface with the slowest sensor: its normal would
+    turn at 57 deg/s, faster than the surface lock follows (the contact was lost, twice). The curve governor
+    slows the reference to the lock's turn rate: the contact holds at every step, at a governed speed."""
+    r = _run(surface="cylinder", radius_m=0.1, stiffness_n_per_m=50000.0, delay_ms=5.0, speed_m_s=0.1, hold_s=0.5)
+    assert r["contact_losses"] == 0 and r["separated_ms"] == 0.0
+    assert r["min_force_sliding_n"] > 0.5 * r["target_n"], _failures(r)
+    assert r["speed_sliding_max_m_s"] < 0.1

@@ -93,3 +93,35 @@ def test_the_tangential_reference_is_the_limiter_then_the_filter(cfg):
     assert all(o[0] <= p + 1e-12 for o, p in zip(out[:50], lagged))  # the filter only ever lags
     with pytest.raises(ValueError):
         ReferenceLimiter(0.0, 1.0, np.zeros(2))
+
+
+def test_a_lower_speed_limit_is_kept_and_the_reference_still_arrives(cfg):
+    """The curve governor lowers the speed limit mid-move: the reference slows at the acceleration
+    limit, never passes the lower limit once slowed, and still stops on its target."""
+    dt = 0.001
+    c = cfg.controller
+    lim = limiter(cfg, [0.40, 0.0])
+    goal = np.array([0.50, 0.0])
+    slow = 0.5 * c.ref_speed_max_m_s
+    pos = [lim.pos.copy()]
+    for i in range(3000):
+        pos.append(lim.step(goal, dt, slow if i >= 300 else None).copy())
+    pos = np.array(pos)
+    speed = np.linalg.norm(np.diff(pos, axis=0), axis=1) / dt
+    acc = np.abs(np.diff(speed)) / dt
+    assert speed[:300].max() == pytest.approx(c.ref_speed_max_m_s)
+    braked = 300 + int(math.ceil((c.ref_speed_max_m_s - slow) / (c.ref_accel_max_m_s2 * dt)))
+    assert speed[braked:].max() <= slow * (1 + 1e-9)
+    assert acc.max() <= c.ref_accel_max_m_s2 * (1 + 1e-6)
+    assert np.array_equal(pos[-1], goal)
+    back = np.array([lim.step(np.array([0.40, 0.0]), dt, 10 * c.ref_speed_max_m_s).copy() for _ in range(2000)])
+    assert np.linalg.norm(np.diff(back, axis=0), axis=1).max() / dt <= c.ref_speed_max_m_s * (1 + 1e-9)  # never above
+
+
+def test_the_reference_reports_its_heading_and_arrival(cfg):
+    ref = TangentialReference(cfg.controller, np.array([0.44, 0.0]), cfg.sim.timestep_s)
+    goal = np.array([0.44, 0.01])
+    assert np.allclose(ref.heading(goal), [0.0, 1.0]) and not ref.arrived(goal)
+    for _ in range(400):
+        ref.step(goal)
+    assert ref.arrived(goal) and not ref.heading(goal).any()

@@ -1,0 +1,68 @@
+"""The curve governor: the reference's speed on a curve, from the surface lock's learnt curvature."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from touchteleop.config import Config
+from touchteleop.control.governor import CurveGovernor
+
+X = np.array([1.0, 0.0])
+
+
+@pytest.fixture()
+def cfg() -> Config:
+    return Config()
+
+
+def turn_per_m(curvature_per_m: float) -> np.ndarray:
+    """A cylinder along world y: sliding along x turns the normal about y at curvature x v."""
+    k = np.zeros((3, 3))
+    k[1, 0] = curvature_per_m
+    return k
+
+
+def test_an_unknown_surface_is_taken_to_curve_as_tightly_as_specified(cfg: Config) -> None:
+    c = cfg.controller
+    gov = CurveGovernor(c)
+    gov.start(0.0)
+    limit = gov.speed_limit_m_s(turn_per_m(0.0), X, 0.0)
+    assert limit == pytest.approx(math.radians(c.curve_turn_max_deg_s) * c.curve_radius_min_m)
+    learnt = 4.0 / math.sqrt(c.align.sliding_integral_1_s2)
+    assert gov.speed_limit_m_s(turn_per_m(0.0), X, 0.99 * learnt) == pytest.approx(limit)
+    assert gov.speed_limit_m_s(turn_per_m(0.0), X, learnt) is None  # learnt flat: the configured limit
+
+
+def test_a_learnt_curve_limits_the_speed_to_the_lock_turn_rate(cfg: Config) -> None:
+    c = cfg.controller
+    gov = CurveGovernor(c)
+    gov.start(0.0)
+    limit = gov.speed_limit_m_s(turn_per_m(12.0), X, 10.0)
+    assert limit * 12.0 == pytest.approx(math.radians(c.curve_turn_max_deg_s))
+    assert gov.speed_limit_m_s(turn_per_m(12.0), -X, 10.0) == pytest.approx(limit)  # either way along it
+    assert gov.speed_limit_m_s(turn_per_m(12.0), np.array([0.0, 1.0]), 10.0) == pytest.approx(limit)  # held
+    gentle = math.radians(c.curve_turn_max_deg_s) / c.ref_speed_max_m_s * 0.9
+    gov.start(10.0)
+    assert gov.speed_limit_m_s(turn_per_m(12.0), np.array([0.0, 1.0]), 20.0) is None  # along the axis: straight
+    assert gov.speed_limit_m_s(turn_per_m(gentle), X, 20.0) is None  # a gentle curve: not slowed
+
+
+def test_the_largest_curvature_of_a_contact_is_kept_until_the_next(cfg: Config) -> None:
+    """The learnt curvature dips while the lock falls behind; a limit that followed it sped the tool up into
+    a lost contact (0.1 m cylinder at 0.1 m/s, 50 kN/m)."""
+    gov = CurveGovernor(cfg.controller)
+    gov.start(0.0)
+    tight = gov.speed_limit_m_s(turn_per_m(10.0), X, 5.0)
+    assert gov.speed_limit_m_s(turn_per_m(8.0), X, 6.0) == pytest.approx(tight)
+    gov.start(6.0)
+    assert gov.speed_limit_m_s(turn_per_m(8.0), X, 16.0) == pytest.approx(tight * 10.0 / 8.0)
+
+
+def test_the_governor_can_be_switched_off(cfg: Config) -> None:
+    cfg.controller.curve_turn_max_deg_s = 0.0
+    gov = CurveGovernor(cfg.controller)
+    gov.start(0.0)
+    assert gov.speed_limit_m_s(turn_per_m(50.0), X, 0.0) is None
