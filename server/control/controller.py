@@ -72,6 +72,7 @@ class ControlOutput:
     tilt_deg: float = 0.0  # alignment error the controller measures
     k_est_n_per_m: float | None = None
     gains: NormalGains | None = None
+    curve_speed_m_s: float | None = None  # the curve governor holds the reference to this speed (None: it does not)
 
 
 class Controller:
@@ -119,6 +120,7 @@ class Controller:
         self.admittance.hold(-self.hover_z_m)
         self.reference = TangentialReference(c, arm.centre_pos_m[:2], self.dt_s)
         self.governor = CurveGovernor(c)
+        self._curve_speed_m_s: float | None = None  # the governor's limit while it holds the reference back
         self._hold_xy: np.ndarray | None = None
         self._retract_z_m = 0.0  # where a hold backs off to (depth)
         self._prev = (Mode.FREE, Phase.NONE)
@@ -405,7 +407,10 @@ class Controller:
         if self.machine.mode == Mode.CONTACT:
             limit = self.governor.speed_limit_m_s(self.alignment.turn_per_m, self.reference.heading(goal),
                                                   self.alignment.sliding_s)
-        return self.reference.step(goal, limit)
+        ref = self.reference.step(goal, limit)
+        held = limit is not None and float(np.linalg.norm(self.reference.limiter.vel)) >= limit * (1.0 - 1e-9)
+        self._curve_speed_m_s = limit if held else None
+        return ref
 
     def _output(self, tau: np.ndarray, arm, ref_point: np.ndarray, f_n: float, wrench: np.ndarray) -> ControlOutput:
         return ControlOutput(
@@ -417,6 +422,7 @@ class Controller:
             tilt_deg=math.degrees(self.alignment.tilt_rad),
             k_est_n_per_m=self.estimate.stiffness_n_per_m if self.estimate else None,
             gains=self.admittance.gains,
+            curve_speed_m_s=self._curve_speed_m_s if self.machine.mode == Mode.CONTACT else None,
         )
 
 

@@ -355,6 +355,9 @@ class State(_Wire):
     gains: Gains | None
     normal: Vec = Field(description="estimated outward surface normal [3], world")
     tilt_deg: float = Field(description="tool axis against the estimated normal")
+    curve_speed: float | None = Field(None, description="m/s: the tool is slowed to this for the surface's "
+                                      "curvature (the surface lock follows the normal only so fast; at a contact's "
+                                      "start, until the curvature is learnt); null when not slowed")
     safety: SafetyMode
     safety_cause: str = Field(description="why the safety mode is what it is (the supervisor's episode)")
     safety_for_s: float = Field(description="wall seconds in that safety mode")

@@ -57,7 +57,7 @@ STATE = Layout(
     ("wrench", 6), ("tau", 7), ("mode", 1), ("phase", 1), ("contact", 1), ("k_est", 1), ("gains", 7), ("axis", 3),
     ("tilt_deg", 1), ("ready", 1), ("fault_kind", 1), ("fault_count", 1), ("ticks", 1), ("late_ticks", 1),
     ("success_rate", 1), ("worst_period_s", 1), ("true_force_n", 1), ("true_surface_depth_m", 1), ("has_output", 1),
-    ("loop_n", 1), ("hold_xy", 2), ("wall_s", 1),
+    ("loop_n", 1), ("hold_xy", 2), ("wall_s", 1), ("curve_speed", 1),
 )
 COMMAND = Layout(("target", 2), ("engaged", 1), ("rearm_count", 1), ("stop", 1))
 

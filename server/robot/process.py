@@ -114,6 +114,7 @@ class LoopWriter:
             v[s["gains"]] = dataclasses.astuple(g) if g is not None else np.nan
             v[s["axis"]] = out.pressing_axis if out.pressing_axis is not None else (0.0, 0.0, -1.0)
             v[s["tilt_deg"]] = out.tilt_deg
+            v[s["curve_speed"]] = out.curve_speed_m_s if out.curve_speed_m_s is not None else np.nan
         if loop.controller is not None:
             v[s["hold_xy"]] = loop.controller.reference.position_xy_m
         v[s["ready"]] = loop.ready

@@ -107,6 +107,7 @@ class ArmTwin:
         s = STATE
         gains = v[s["gains"]]
         k_est = float(v[s["k_est"]][0])
+        curve = float(v[s["curve_speed"]][0])
         return ControlOutput(
             tau_nm=v[s["tau"]].copy(), tip_pos_m=v[s["tip"]].copy(), tip_rot=v[s["tip_rot"]].reshape(3, 3).copy(),
             ref_pos_m=v[s["ref"]].copy(), mode=MODES[int(v[s["mode"]][0])].value,
@@ -115,6 +116,7 @@ class ArmTwin:
             pressing_axis=v[s["axis"]].copy(), wrench_tool=v[s["wrench"]].copy(), tilt_deg=float(v[s["tilt_deg"]][0]),
             k_est_n_per_m=None if math.isnan(k_est) else k_est,
             gains=None if math.isnan(gains[0]) else NormalGains(*map(float, gains)),
+            curve_speed_m_s=None if math.isnan(curve) else curve,
         )
 
     def timing(self, window_s: float) -> dict:

@@ -29,8 +29,9 @@ class StateSnapshot:
 
     __slots__ = ("id", "t_s", "ee_m", "ref_m", "target_xy_m", "normal_force_n", "sim_contact_force_n",
                  "wrench", "mode", "phase", "target_force_n", "contact", "k_est_n_per_m", "gains", "normal",
-                 "tilt_deg", "safety", "safety_cause", "safety_for_s", "consent", "consent_cause", "operator", "seq",
-                 "rtf", "tau_nm", "has_tau", "trial", "q_rad", "dq_rad_s", "tip_rot", "has_rot", "fault")
+                 "tilt_deg", "curve_speed_m_s", "safety", "safety_cause", "safety_for_s", "consent", "consent_cause",
+                 "operator", "seq", "rtf", "tau_nm", "has_tau", "trial", "q_rad", "dq_rad_s", "tip_rot", "has_rot",
+                 "fault")
 
     def __init__(self, n_joints: int) -> None:
         self.id = 0
@@ -49,6 +50,7 @@ class StateSnapshot:
         self.gains: NormalGains | None = None
         self.normal = np.array(UP)  # estimated outward surface normal, world
         self.tilt_deg = 0.0
+        self.curve_speed_m_s: float | None = None  # the curve governor holds the reference to this speed
         self.safety = "released"
         self.safety_cause = ""  # why the safety mode is what it is (the supervisor's episode)
         self.safety_for_s = 0.0  # wall time since it became so
@@ -78,7 +80,7 @@ class StateSnapshot:
             self.wrench[:] = 0.0
             self.normal_force_n = 0.0
             self.mode, self.phase, self.target_force_n, self.contact = "free", "none", 0.0, False
-            self.k_est_n_per_m, self.gains, self.tilt_deg = None, None, 0.0
+            self.k_est_n_per_m, self.gains, self.tilt_deg, self.curve_speed_m_s = None, None, 0.0, None
             self.normal[:] = UP
             self.has_tau = self.has_rot = False
             return
@@ -91,6 +93,7 @@ class StateSnapshot:
         self.mode, self.phase = out.mode, out.phase
         self.target_force_n, self.contact = out.target_force_n, bool(out.in_contact)
         self.k_est_n_per_m, self.gains, self.tilt_deg = out.k_est_n_per_m, out.gains, out.tilt_deg
+        self.curve_speed_m_s = out.curve_speed_m_s
         if out.pressing_axis is not None:
             np.negative(out.pressing_axis, out=self.normal)
         else:
@@ -134,6 +137,7 @@ class StateSnapshot:
                       "ma": round(g.ma_kg, 4)} if g is not None else None,
             "normal": _rounded(self.normal, 4),
             "tilt_deg": round(self.tilt_deg, 2),
+            "curve_speed": round(self.curve_speed_m_s, 4) if self.curve_speed_m_s is not None else None,
             "safety": self.safety,
             "safety_cause": self.safety_cause,
             "safety_for_s": round(self.safety_for_s, 2),

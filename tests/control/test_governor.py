@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from touchteleop.check.episode import Scenario, new_episode, sweep_direction
 from touchteleop.config import Config
 from touchteleop.control.governor import CurveGovernor
 
@@ -66,3 +67,26 @@ def test_the_governor_can_be_switched_off(cfg: Config) -> None:
     gov = CurveGovernor(cfg.controller)
     gov.start(0.0)
     assert gov.speed_limit_m_s(turn_per_m(50.0), X, 0.0) is None
+
+
+def test_the_controller_reports_when_it_holds_the_reference_back() -> None:
+    """On the 0.1 m cylinder, dragged at 0.1 m/s from the touch point: the output says the reference is held
+    to the governor's speed (the console shows it), the reference never goes faster, and off the surface
+    nothing is reported."""
+    sc = Scenario(surface="cylinder", radius_m=0.1, stiffness_n_per_m=2000.0, speed_m_s=0.1)
+    ep = new_episode(sc.config(), "adaptive")
+    assert ep.step().curve_speed_m_s is None  # free
+    while ep.phase != "regulate":
+        ep.step()
+    geo = ep.robot.scene.surface
+    start = ep.ref_xy.copy()
+    ep.ref_xy = start - 0.05 * sweep_direction(geo)
+    held, speeds = [], []
+    for _ in range(800):
+        out = ep.step()
+        held.append(out.curve_speed_m_s)
+        speeds.append(float(np.linalg.norm(ep.controller.reference.limiter.vel)))
+    limits = [h for h in held if h is not None]
+    assert len(limits) > 200, "held back for most of the drag"
+    assert max(speeds) <= max(limits) * (1 + 1e-9) < 0.1
+    assert all(s <= h * (1 + 1e-9) for s, h in zip(speeds, held) if h is not None)

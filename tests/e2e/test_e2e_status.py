@@ -104,3 +104,36 @@ def test_slow_simulation_notice_and_fixed_scale(browser, server):
     full = server.config()["page"]["force_gauge_max_n"]
     assert result["bar"] == pytest.approx(100 * 9.8 / full, abs=0.01)
     assert result["mark_high"] == result["mark_low"]  # the scale and the mark did not follow the ramp's target
+
+
+def test_the_bar_says_when_the_tool_is_slowed_on_a_curve(browser, server):
+    """status.js alone, fed states: in contact with the curve governor holding the reference back, the bar
+    says so and by how much (the tool lags the finger for a reason the operator can read); otherwise not."""
+    ctx = browser.new_context()
+    page = ctx.new_page()
+    page.goto(server.page_url)
+    page.goto(server.url + "/healthz")
+    result = page.evaluate("""async (config) => {
+      document.body.innerHTML = `<span id="mode"><span class="words"></span><span class="pct"></span></span>
+        <span id="force-bar"></span><span id="force-target"></span><span id="force-text"></span>
+        <span id="force-goal"></span><span id="kest"></span><div id="slow-notice" hidden></div>`;
+      const { BarStatus } = await import('/static/status.js');
+      const status = new BarStatus();
+      status.setConfig(config);
+      const state = (mode, curve_speed) => ({mode, phase: "regulate", ee: [0.44, 0, 0.02], tilt_deg: 0,
+        normal_force: 5, target_force: 5, rtf: 1, curve_speed});
+      const words = () => document.querySelector('#mode .words').textContent;
+      const ok = () => document.getElementById('mode').classList.contains('pill-ok');
+      const out = {};
+      status.show(state("contact", 0.0523));
+      out.slowed = [words(), ok()];
+      status.show(state("contact", null));
+      out.free_to_go = [words(), ok()];
+      status.show(state("hold", 0.0523));
+      out.hold = words();
+      return out;
+    }""", server.config())
+    ctx.close()
+    assert result["slowed"] == ["in contact, slowed to 52 mm/s (surface curvature)", True], result
+    assert result["free_to_go"] == ["in contact", True], result
+    assert result["hold"] == "contact lost: re-approaching", result

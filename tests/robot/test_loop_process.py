@@ -11,8 +11,10 @@ import pytest
 from conftest import outlives, process_running
 
 from touchteleop.config import load_config
+from touchteleop.control.controller import ControlOutput
 from touchteleop.robot.mailbox import COMMAND, MODES, PHASES, STATE, Layout, Mailbox, StateRing
-from touchteleop.robot.process import ArmProcess
+from touchteleop.robot.process import ArmProcess, LoopWriter
+from touchteleop.robot.twin import ArmTwin
 
 
 def test_mailbox_is_consistent_and_latest_wins() -> None:
@@ -115,3 +117,25 @@ def test_an_unreachable_arm_is_refused_with_the_library_s_words() -> None:
     with pytest.raises(ValueError, match="FR3 at 127.0.0.1"):
         ArmProcess(cfg)
     assert time.monotonic() - t0 < 30
+
+
+@pytest.mark.parametrize("curve_speed", [0.052, None])
+def test_the_state_block_carries_the_controller_output_across(curve_speed) -> None:
+    """What the loop's writer puts in the block is what the console's twin reads back (the curve governor's
+    speed as an example of a field that may be absent)."""
+    class Loop:
+        controller, ready, fault = None, True, None
+
+    class Stats:
+        ticks = late_ticks = 0
+        success_rate = worst_period_s = 1.0
+
+    out = ControlOutput(tau_nm=np.arange(7.0), tip_pos_m=np.array([0.4, 0.0, 0.02]), tip_rot=np.eye(3),
+                        ref_pos_m=np.array([0.41, 0.0, 0.02]), mode="contact", phase="regulate", normal_force_n=5.0,
+                        target_force_n=5.0, in_contact=True, tilt_deg=1.5, k_est_n_per_m=3000.0,
+                        curve_speed_m_s=curve_speed)
+    writer = LoopWriter(StateRing(STATE, slots=4))
+    writer.publish(Loop(), None, out, Stats(), None)
+    back = ArmTwin._output(writer.ring.latest())
+    assert back.curve_speed_m_s == curve_speed
+    assert (back.mode, back.phase, back.tilt_deg, back.k_est_n_per_m) == ("contact", "regulate", 1.5, 3000.0)

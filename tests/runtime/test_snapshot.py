@@ -12,7 +12,7 @@ from touchteleop.runtime import SNAPSHOT_EVERY_STEPS, Runtime
 from touchteleop.runtime.snapshot import RealTimeFactor, SnapshotRing, StateSnapshot
 
 WIRE_KEYS = ["t", "ee", "ref", "target", "normal_force", "sim_contact_force", "wrench", "mode", "fault", "phase",
-             "target_force", "contact", "k_est", "gains", "normal", "tilt_deg", "safety", "safety_cause",
+             "target_force", "contact", "k_est", "gains", "normal", "tilt_deg", "curve_speed", "safety", "safety_cause",
              "safety_for_s", "consent", "consent_cause", "operator", "seq", "rtf", "tau", "trial"]
 
 

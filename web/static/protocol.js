@@ -351,6 +351,7 @@ export const SAFETY_MODES = Object.freeze(["attended", "hold", "released", "esto
  * @property {Gains|null} gains
  * @property {Array<number>} normal estimated outward surface normal [3], world
  * @property {number} tilt_deg tool axis against the estimated normal
+ * @property {number|null} curve_speed m/s: the tool is slowed to this for the surface's curvature (the surface lock follows the normal only so fast; at a contact's start, until the curvature is learnt); null when not slowed
  * @property {SafetyMode} safety
  * @property {string} safety_cause why the safety mode is what it is (the supervisor's episode)
  * @property {number} safety_for_s wall seconds in that safety mode

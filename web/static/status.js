@@ -1,4 +1,5 @@
-// The bar's live status: what the robot is doing in words (with the first contact's progress),
+// The bar's live status: what the robot is doing in words (with the first contact's progress, and
+// why the tool lags the finger when the curve governor slows it),
 // the force on a fixed scale with the target marked, the stiffness estimate, and a notice when
 // the simulation runs slower than the clock. Always the live robot: a replay never draws here.
 
@@ -62,7 +63,8 @@ export class BarStatus {
     const { el } = this;
     const words = phaseWords(state, estop);
     const progress = this.phaseProgress(words, state);
-    el.words.textContent = words;
+    const slowed = words === "in contact" && state.curve_speed != null;
+    el.words.textContent = slowed ? `${words}, slowed to ${Math.round(1000 * state.curve_speed)} mm/s (surface curvature)` : words;
     el.pct.textContent = progress === null ? "" : ` ${Math.round(100 * progress)} %`;
     el.mode.dataset.phase = words;
     el.mode.dataset.progress = progress === null ? "" : progress.toFixed(2);
