@@ -129,7 +129,7 @@ ADAPTIVE_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("losses", "contact_losses", "{:d}"),
     ("align st deg", "align_err_deg_static", "{:.1f}"),
     ("align sl deg", "align_err_deg_sliding", "{:.1f}"),
-    ("v tip m/s", "speed_sliding_max_m_s", "{:.3f}"),
+    ("v tip m/s", "speed_sliding_m_s", "{:.3f}"),
     ("tau N m", "max_torque_nm", "{:.0f}"),
     ("dtau N m/s", "max_torque_rate_nm_s", "{:.0f}"),
 )

@@ -28,7 +28,7 @@ ROWS: tuple[tuple[str, str, str, str], ...] = (
     ("RMS force error, sliding", "rms_force_err_n", "{:.3f}", "N"),
     ("max force error, sliding", "max_force_err_n", "{:.3f}", "N"),
     ("mean / min force, sliding", ("mean_force_sliding_n", "min_force_sliding_n"), "{:.2f} / {:.2f}", "N"),
-    ("tip speed, sliding max", "speed_sliding_max_m_s", "{:.3f}", "m/s"),
+    ("tip speed, sliding (median)", "speed_sliding_m_s", "{:.3f}", "m/s"),
     ("contact losses", "contact_losses", "{:d}", ""),
     ("  time without contact", "separated_ms", "{:.0f}", "ms"),
     ("  losses the controller saw", "controller_losses", "{:d}", ""),

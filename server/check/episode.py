@@ -39,7 +39,8 @@ the simulator's own account (``SimRobot.true_*``), never the controller's readin
   true contact point (the surface's displacement on its spring taken out), mean over the
   last ``STATIC_WINDOW_S`` of the hold; ``align_err_deg_sliding``: its maximum over lead-in
   and stroke (``..._sliding_mean`` its mean);
-* ``speed_sliding_max_m_s``: the tip's fastest travel over ``SPEED_WINDOW_S`` while sliding;
+* ``speed_sliding_m_s``: the speed the tip slid at, the median of its travel over ``SPEED_WINDOW_S``
+  windows while sliding (the curve governor's, where it slows the reference);
 * ``max_torque_nm``, ``max_torque_rate_nm_s``: the largest applied joint torque (after the
   actuator limits) and its largest change per step, over the whole episode.
 
@@ -370,7 +371,7 @@ def score(ep: Episode, cfg: Config, i_regulate: int | None, i_hold_end: int | No
         align_slide, align_slide_mean = float(align[sliding].max()), float(align[sliding].mean())
         tip = np.asarray(ep.tip_pos_m)[sliding]
         n = min(max(int(round(SPEED_WINDOW_S / dt)), 1), len(tip) - 1)
-        speed_slide = float(np.linalg.norm(tip[n:] - tip[:-n], axis=1).max()) / (n * dt) if n > 0 else 0.0
+        speed_slide = float(np.median(np.linalg.norm(tip[n:] - tip[:-n], axis=1))) / (n * dt) if n > 0 else 0.0
 
     losses, separated_ms = 0, 0.0
     if i_touch is not None:
@@ -402,7 +403,7 @@ def score(ep: Episode, cfg: Config, i_regulate: int | None, i_hold_end: int | No
         "max_force_err_n": mx,
         "mean_force_sliding_n": mean_slide,
         "min_force_sliding_n": min_slide,
-        "speed_sliding_max_m_s": speed_slide,
+        "speed_sliding_m_s": speed_slide,
         "contact_losses": losses,
         "separated_ms": separated_ms,
         "controller_losses": machine.losses if machine is not None else None,

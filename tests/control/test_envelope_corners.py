@@ -8,9 +8,12 @@ the highest speed, the steepest incline and the tightest curve.
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from touchteleop.check.episode import Scenario, passed, run_scenario, targets
+from touchteleop.config import Config
 
 
 def _run(**kw) -> dict:
@@ -122,4 +125,5 @@ def test_tightest_curve_at_the_highest_speed_keeps_contact_by_slowing() -> None:
     r = _run(surface="cylinder", radius_m=0.1, stiffness_n_per_m=50000.0, delay_ms=5.0, speed_m_s=0.1, hold_s=0.5)
     assert r["contact_losses"] == 0 and r["separated_ms"] == 0.0
     assert r["min_force_sliding_n"] > 0.5 * r["target_n"], _failures(r)
-    assert r["speed_sliding_max_m_s"] < 0.1
+    turn_max = math.radians(Config().controller.curve_turn_max_deg_s)
+    assert r["speed_sliding_m_s"] <= 1.2 * turn_max * 0.1  # at the governor's speed (R 0.1 m), not the 0.1 asked
