@@ -124,16 +124,17 @@ def test_the_bar_says_when_the_tool_is_slowed_on_a_curve(browser, server):
         normal_force: 5, target_force: 5, rtf: 1, curve_speed});
       const words = () => document.querySelector('#mode .words').textContent;
       const ok = () => document.getElementById('mode').classList.contains('pill-ok');
+      const why = () => document.getElementById('mode').title;
       const out = {};
       status.show(state("contact", 0.0523));
-      out.slowed = [words(), ok()];
+      out.slowed = [words(), ok(), why()];
       status.show(state("contact", null));
-      out.free_to_go = [words(), ok()];
+      out.free_to_go = [words(), ok(), why()];
       status.show(state("hold", 0.0523));
       out.hold = words();
       return out;
     }""", server.config())
     ctx.close()
-    assert result["slowed"] == ["in contact, slowed to 52 mm/s (surface curvature)", True], result
-    assert result["free_to_go"] == ["in contact", True], result
+    assert result["slowed"][:2] == ["slowed to 52 mm/s", True] and "curves" in result["slowed"][2], result
+    assert result["free_to_go"] == ["in contact", True, ""], result
     assert result["hold"] == "contact lost: re-approaching", result

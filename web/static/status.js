@@ -64,7 +64,9 @@ export class BarStatus {
     const words = phaseWords(state, estop);
     const progress = this.phaseProgress(words, state);
     const slowed = words === "in contact" && state.curve_speed != null;
-    el.words.textContent = slowed ? `${words}, slowed to ${Math.round(1000 * state.curve_speed)} mm/s (surface curvature)` : words;
+    el.words.textContent = slowed ? `slowed to ${Math.round(1000 * state.curve_speed)} mm/s` : words;
+    el.mode.title = slowed ? "in contact, held to this speed: the surface curves faster than the swab can turn "
+      + "onto it (or, just after a touch, its curvature is not known yet)" : "";
     el.pct.textContent = progress === null ? "" : ` ${Math.round(100 * progress)} %`;
     el.mode.dataset.phase = words;
     el.mode.dataset.progress = progress === null ? "" : progress.toFixed(2);
