@@ -1,5 +1,5 @@
 """The bar's live status in headless Chromium: the first contact's phases in words with their
-progress, a force gauge on a fixed scale with the target marked, and the slow-simulation notice."""
+progress, a force gauge on a fixed scale with the target marked, the slow-simulation notice and the curve governor's."""
 
 from __future__ import annotations
 
@@ -66,20 +66,30 @@ def test_first_contact_shows_its_phases_in_words_with_progress_on_a_fixed_gauge(
     assert peak > target_n, "the ramp's force above F* is shown above the mark"
 
 
-def test_slow_simulation_notice_and_fixed_scale(browser, server):
-    """status.js alone, fed states: a sustained dip below page.slow_rtf is announced, a blip is not,
-    and the gauge's scale does not follow the target."""
+def run_bar_status(browser, server, script: str) -> dict:
+    """status.js alone on a bare page: ``script`` (JS statements; ``status``, a configured BarStatus, and
+    ``config`` in scope) feeds it states and returns what it read."""
     ctx = browser.new_context()
     page = ctx.new_page()
     page.goto(server.page_url)  # the token's cookie, for the module
     page.goto(server.url + "/healthz")
-    result = page.evaluate("""async (config) => {
-      document.body.innerHTML = `<span id="mode"><span class="words"></span><span class="pct"></span></span>
-        <span id="force-bar"></span><span id="force-target"></span><span id="force-text"></span>
-        <span id="force-goal"></span><span id="kest"></span><div id="slow-notice" hidden></div>`;
-      const { BarStatus } = await import('/static/status.js');
-      const status = new BarStatus();
-      status.setConfig(config);
+    try:
+        return page.evaluate("""async (config) => {
+          document.body.innerHTML = `<span id="mode"><span class="words"></span><span class="pct"></span></span>
+            <span id="force-bar"></span><span id="force-target"></span><span id="force-text"></span>
+            <span id="force-goal"></span><span id="kest"></span><div id="slow-notice" hidden></div>`;
+          const { BarStatus } = await import('/static/status.js');
+          const status = new BarStatus();
+          status.setConfig(config);
+          """ + script + "\n}", server.config())
+    finally:
+        ctx.close()
+
+
+def test_slow_simulation_notice_and_fixed_scale(browser, server):
+    """status.js alone, fed states: a sustained dip below page.slow_rtf is announced, a blip is not,
+    and the gauge's scale does not follow the target."""
+    result = run_bar_status(browser, server, """
       const state = (rtf, target_force, normal_force) => ({mode: "contact", phase: "estimate", ee: [0.44, 0, 0.02],
         tilt_deg: 0, normal_force, target_force, rtf});
       const wait = (s) => new Promise((r) => setTimeout(r, 1000 * s));
@@ -96,9 +106,7 @@ def test_slow_simulation_notice_and_fixed_scale(browser, server):
       out.mark_low = parseFloat(document.getElementById('force-target').style.left);
       status.show(state(0.99, 2, 2.9));
       out.recovered = notice();
-      return out;
-    }""", server.config())
-    ctx.close()
+      return out;""")
     assert not result["blip"] and result["sustained"] and not result["recovered"], result
     assert "0.50× real time" in result["text"]
     full = server.config()["page"]["force_gauge_max_n"]
@@ -109,17 +117,7 @@ def test_slow_simulation_notice_and_fixed_scale(browser, server):
 def test_the_bar_says_when_the_tool_is_slowed_on_a_curve(browser, server):
     """status.js alone, fed states: in contact with the curve governor holding the reference back, the bar
     says so and by how much (the tool lags the finger for a reason the operator can read); otherwise not."""
-    ctx = browser.new_context()
-    page = ctx.new_page()
-    page.goto(server.page_url)
-    page.goto(server.url + "/healthz")
-    result = page.evaluate("""async (config) => {
-      document.body.innerHTML = `<span id="mode"><span class="words"></span><span class="pct"></span></span>
-        <span id="force-bar"></span><span id="force-target"></span><span id="force-text"></span>
-        <span id="force-goal"></span><span id="kest"></span><div id="slow-notice" hidden></div>`;
-      const { BarStatus } = await import('/static/status.js');
-      const status = new BarStatus();
-      status.setConfig(config);
+    result = run_bar_status(browser, server, """
       const state = (mode, curve_speed) => ({mode, phase: "regulate", ee: [0.44, 0, 0.02], tilt_deg: 0,
         normal_force: 5, target_force: 5, rtf: 1, curve_speed});
       const words = () => document.querySelector('#mode .words').textContent;
@@ -132,9 +130,7 @@ def test_the_bar_says_when_the_tool_is_slowed_on_a_curve(browser, server):
       out.free_to_go = [words(), ok(), why()];
       status.show(state("hold", 0.0523));
       out.hold = words();
-      return out;
-    }""", server.config())
-    ctx.close()
+      return out;""")
     assert result["slowed"][:2] == ["slowed to 52 mm/s", True] and "curves" in result["slowed"][2], result
     assert result["free_to_go"] == ["in contact", True, ""], result
     assert result["hold"] == "contact lost: re-approaching", result
