@@ -5,12 +5,12 @@ tool at kappa v. The surface lock follows a turn of ``curve_turn_max_deg_s`` to 
 target (the 0.1 m cylinder at 50 mm/s, 29 deg/s: 4.5-5.5 deg); much faster, it falls behind, the
 tool presses across the surface and the contact goes (at 0.1 m/s, 57 deg/s, from 30 kN/m). So
 the reference's speed is held to turn_max / kappa, kappa from the lock's learnt curvature along
-the heading. At the start of a
-contact the curvature is unknown: until the lock's learning has settled (4 / omega_n of sliding,
-omega_n = sqrt(``sliding_integral_1_s2``): 0.53 s; never, with the learning off) it is taken to be
-the tightest the controller is specified for (``curve_radius_min_m``). The learnt curvature dips when
-the lock falls behind (its error then reads as a straighter surface), and a limit that followed it
-would speed up into the loss, so the governor keeps the largest curvature learnt in the contact.
+the heading. At the start of a contact the curvature is unknown: until the lock's learning has
+settled (4 / omega_n of sliding, omega_n = sqrt(``sliding_integral_1_s2``): 0.53 s; never, with
+the learning off) it is taken to be the tightest the controller is specified for
+(``curve_radius_min_m``). The learnt curvature dips when the lock falls behind (its error then
+reads as a straighter surface), and a limit that followed it would speed up into the loss, so the
+governor keeps the largest curvature learnt in the contact.
 """
 
 from __future__ import annotations
