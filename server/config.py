@@ -630,7 +630,7 @@ class ControllerConfig(_Section):
     curve_turn_max_deg_s: float = Field(
         30.0, ge=0.0, description="deg/s; on a curve the reference slows so the surface normal turns at most this "
         "fast under the tool (speed <= this / the learnt curvature; 0 = off). The surface lock follows 29 deg/s (a "
-        "0.1 m cylinder under 50 mm/s) to 4.5-5.5 deg; at 57 deg/s (0.1 m/s) it fell behind and lost the contact "
+        "0.1 m cylinder under 50 mm/s) to 4.4-5.5 deg; at 57 deg/s (0.1 m/s) it fell behind and lost the contact "
         "from 30 kN/m, from 10 kN/m with 5 ms of F/T delay (measured)"
     )
     curve_radius_min_m: float = Field(

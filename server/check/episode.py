@@ -126,16 +126,17 @@ class Episode:
             self.max_torque_rate_nm_s = max(self.max_torque_rate_nm_s, rate)
         self._prev_tau = applied
         self.modes.append(f"{out.mode}/{out.phase}")
+        tip = self.robot.true_tip_pos()
         if self.record:
             normal_n, _, point = self.robot.true_contact()
             self.true_force_n.append(normal_n)
             self.labels.append(self.label)
             self.target_force_n.append(out.target_force_n)
             self.align_err_deg.append(alignment_error_deg(self.robot, point))
-            self.tip_pos_m.append(self.robot.true_tip_pos())
+            self.tip_pos_m.append(tip)
         else:
             self.true_force_n.append(self.robot.true_contact_force_n())
-        self.tip_z_m.append(float(self.robot.true_tip_pos()[2]))
+        self.tip_z_m.append(float(tip[2]))
         return out
 
     def run(self, seconds: float) -> None:

@@ -187,7 +187,7 @@ class Controller:
         self.admittance.shift(float((new_axis - axis) @ arm.centre_pos_m))
         z, zd = float(new_axis @ arm.centre_pos_m), float(new_axis @ twist[:3])
         f_pd = self.admittance.pd_force(z, zd)
-        ref_xy = self._tangential_ref(ref_xy_m, arm)
+        ref_xy = self._tangential_ref(ref_xy_m)
         pos_ref = np.array([ref_xy[0], ref_xy[1], arm.centre_pos_m[2]])
         omega_ff = self._turn_rate_filter(self.alignment.omega_ref_rad_s) if c.rot_feedforward else None
         v_ref = self._reference_twist(ref_xy, new_axis, omega_ff)
@@ -399,7 +399,7 @@ class Controller:
         self.admittance.set_gains(gains, z)
         self.machine.estimation_done(t)
 
-    def _tangential_ref(self, ref_xy_m: np.ndarray, arm) -> np.ndarray:
+    def _tangential_ref(self, ref_xy_m: np.ndarray) -> np.ndarray:
         """Operator reference, limited (``reference``, slower on a curve: ``governor``) and filtered; the touch
         point while it is held."""
         goal = self._hold_xy if self._hold_xy is not None else ref_xy_m
@@ -408,7 +408,7 @@ class Controller:
             limit = self.governor.speed_limit_m_s(self.alignment.turn_per_m, self.reference.heading(goal),
                                                   self.alignment.sliding_s)
         ref = self.reference.step(goal, limit)
-        held = limit is not None and float(np.linalg.norm(self.reference.limiter.vel)) >= limit * (1.0 - 1e-9)
+        held = limit is not None and self.reference.speed_m_s >= limit * (1.0 - 1e-9)
         self._curve_speed_m_s = limit if held else None
         return ref
 

@@ -2,7 +2,7 @@
 
 Sliding at v over a surface of curvature kappa (rad/m along the path) turns its normal under the
 tool at kappa v. The surface lock follows a turn of ``curve_turn_max_deg_s`` to about its alignment
-target (the 0.1 m cylinder at 50 mm/s, 29 deg/s: 4.5-5.5 deg); much faster, it falls behind, the
+target (the 0.1 m cylinder at 50 mm/s, 29 deg/s: 4.4-5.5 deg); much faster, it falls behind, the
 tool presses across the surface and the contact goes (at 0.1 m/s, 57 deg/s, from 30 kN/m). So
 the reference's speed is held to turn_max / kappa, kappa from the lock's learnt curvature along
 the heading. At the start of a contact the curvature is unknown: until the lock's learning has

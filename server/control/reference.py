@@ -80,6 +80,11 @@ class TangentialReference:
         """One control period toward the goal (at most ``speed_max_m_s`` if given); returns the filtered reference."""
         return self._filter(self.limiter.step(goal_xy_m, self.dt_s, speed_max_m_s))
 
+    @property
+    def speed_m_s(self) -> float:
+        """How fast the limited reference moves now."""
+        return float(np.linalg.norm(self.limiter.vel))
+
     def arrived(self, goal_xy_m: np.ndarray) -> bool:
         """The limited reference stands on the goal."""
         return bool(np.array_equal(self.limiter.pos, goal_xy_m)) and not self.limiter.vel.any()

@@ -85,7 +85,7 @@ def test_the_controller_reports_when_it_holds_the_reference_back() -> None:
     for _ in range(800):
         out = ep.step()
         held.append(out.curve_speed_m_s)
-        speeds.append(float(np.linalg.norm(ep.controller.reference.limiter.vel)))
+        speeds.append(ep.controller.reference.speed_m_s)
     limits = [h for h in held if h is not None]
     assert len(limits) > 200, "held back for most of the drag"
     assert max(speeds) <= max(limits) * (1 + 1e-9) < 0.1
