@@ -75,13 +75,28 @@ class ControlOutput:
     curve_speed_m_s: float | None = None  # the curve governor holds the reference to this speed (None: it does not)
 
 
+def _wrench_filter_s(cfg: Config) -> float:
+    return 1.0 / (2.0 * math.pi * cfg.controller.force.wrench_filter_hz)
+
+
+def gain_schedule(cfg: Config, model: ArmModel, q_rad: np.ndarray) -> GainSchedule:
+    """The stable normal gains for this arm at ``q_rad`` and this sensor. Solving the table takes
+    0.6 s here, so a robot loop solves it before its first period, never inside one: a real arm
+    stops after 20 missed 1 ms packets."""
+    c = cfg.controller
+    timing = LoopTiming.from_seconds(cfg.sim.timestep_s, c.force.sensing_delay_max_s, _wrench_filter_s(cfg))
+    mass_kg = model.compute(q_rad, np.zeros(model.nq)).apparent_mass_kg(TOOL_DOWN[:, 2])
+    return GainSchedule(c.force, mass_kg, timing)
+
+
 class Controller:
     """Hybrid impedance-admittance force controller with adaptive stiffness; no MuJoCo, no HTTP."""
 
     def __init__(self, cfg: Config, model: ArmModel, q0_rad: np.ndarray, limits: RobotLimits | None = None,
-                 tau0_nm: np.ndarray | None = None) -> None:
+                 tau0_nm: np.ndarray | None = None, gains: GainSchedule | None = None) -> None:
         """``limits``: the arm's own joint and torque limits (default: the model's joint range, the config's
-        torque); ``tau0_nm``: the torque the arm applies now (default: holding still at ``q0_rad``)."""
+        torque); ``tau0_nm``: the torque the arm applies now (default: holding still at ``q0_rad``);
+        ``gains``: the schedule solved beforehand (default: solved here, see ``gain_schedule``)."""
         self.cfg = cfg
         c = cfg.controller
         self.dt_s = cfg.sim.timestep_s
@@ -104,14 +119,13 @@ class Controller:
         self._noise = RunningStats(1)
         self.tared = False
         self.force_noise_std_n = 0.0
-        wrench_filter_s = 1.0 / (2.0 * math.pi * c.force.wrench_filter_hz)
+        wrench_filter_s = _wrench_filter_s(cfg)
         self._wrench_filter = LowPass(wrench_filter_s, self.dt_s)
         self._inertia_filter = LowPass(wrench_filter_s, self.dt_s)
         self.machine = ModeMachine(c.contact, c.estimator.enabled, math.radians(c.align.aligned_deg), self.dt_s)
         self.alignment = SurfaceAlignment(c.align, alignment_lever_m(cfg), cfg.tool.contact_radius_m, self.dt_s,
                                           TOOL_DOWN)
-        timing = LoopTiming.from_seconds(self.dt_s, c.force.sensing_delay_max_s, wrench_filter_s)
-        self.gain_schedule = GainSchedule(c.force, arm.apparent_mass_kg(TOOL_DOWN[:, 2]), timing)
+        self.gain_schedule = gains if gains is not None else gain_schedule(cfg, model, q0_rad)
         self.admittance = NormalAdmittance(self.gain_schedule.prior, c.force)
         self.estimator = StiffnessEstimator(c.estimator)
         self.estimate: StiffnessEstimate | None = None

@@ -25,7 +25,7 @@ import logging
 import numpy as np
 
 from ..config import Config
-from ..control.controller import Controller, ControlOutput
+from ..control.controller import Controller, ControlOutput, gain_schedule
 from ..control.model import ArmModel
 from .homing import HomingMove
 from .interface import Robot, RobotFault, RobotState
@@ -39,6 +39,7 @@ class RobotLoop:
         self.robot = robot
         self.arm = arm
         self.q_home = np.asarray(q_home_rad, dtype=float)
+        self.gains = gain_schedule(cfg, arm, self.q_home)  # solved now: force control starts inside a period
         self.controller: Controller | None = None
         self.homing: HomingMove | None = None
         self.fault: RobotFault | None = None
@@ -118,7 +119,7 @@ class RobotLoop:
         return tau
 
     def _start_control(self, state: RobotState, tau0_nm: np.ndarray | None = None) -> None:
-        self.controller = Controller(self.cfg, self.arm, state.q_rad, self.robot.limits, tau0_nm)
+        self.controller = Controller(self.cfg, self.arm, state.q_rad, self.robot.limits, tau0_nm, self.gains)
         self._t_control0_s = state.t_s
         if not self._engaged:
             self.controller.disengage(0.0)

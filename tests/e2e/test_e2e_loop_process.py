@@ -15,6 +15,17 @@ from console_drive import metrics_text, press_drag_stop, wait_state
 from touchteleop.config import load_config
 
 RTF_SPAN_S = 3.0
+LOOP_WINDOW_S = 2.0
+
+
+def wait_loop_running(console, timeout_s: float = 20.0) -> dict:
+    """The loop's timing once it has run 100 periods in its window (the console renders from the
+    start posture before its loop process has run, and a loaded machine starts that process late)."""
+    deadline = time.monotonic() + timeout_s
+    while (loop := console.get(f"/api/loop?window_s={LOOP_WINDOW_S:g}"))["periods"] <= 100:
+        assert time.monotonic() < deadline, loop
+        time.sleep(0.1)
+    return loop
 
 
 def parent_pid(pid: int) -> int:
@@ -25,7 +36,7 @@ def parent_pid(pid: int) -> int:
 def test_the_default_console_runs_its_loop_in_a_child_process_and_drives_over_it(browser):
     with launch_server(timeout_s=120) as console:
         assert console.config()["robot"]["kind"] == "sim"
-        loop = console.get("/api/loop?window_s=2")
+        loop = wait_loop_running(console)
         pid = loop["pid"]
         assert pid != console.proc.pid and parent_pid(pid) == console.proc.pid
         assert loop["periods"] > 100 and 0 < loop["p50_ms"] <= loop["p99_ms"] <= loop["max_ms"]

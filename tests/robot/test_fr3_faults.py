@@ -7,6 +7,10 @@ the tool), with the robot's own text; nothing hangs (every wait is bounded in pe
 
 from __future__ import annotations
 
+import contextlib
+import threading
+from collections.abc import Iterator
+
 import numpy as np
 import pytest
 from fake_pylibfranka import (
@@ -19,6 +23,7 @@ from fake_pylibfranka import (
 )
 
 from touchteleop.config import load_config
+from touchteleop.control import controller as controller_module
 from touchteleop.control.controller import home_configuration
 from touchteleop.control.model import ArmModel
 from touchteleop.robot.fr3 import Fr3Robot, tool_load
@@ -46,14 +51,17 @@ class Rig:
                                             "calibration_url": self.server.calibration_url})
         self.server.publish(self.arm.sim.read().wrench_sensor)
         sensor = NetFT(ft.url, ft)
-        self._feed_until_started(sensor)
-        self.robot = Fr3Robot(self.cfg, sensor, make_pylibfranka(self.arm))
-        self.loop = RobotLoop(self.cfg, self.robot, ArmModel(self.cfg, robot_adds_gravity=True), self.q_home)
+        with self._streaming():
+            sensor.start()
+            sensor.start = lambda: None  # the backend starts its sensor: this one already streams
+            self.robot = Fr3Robot(self.cfg, sensor, make_pylibfranka(self.arm))
+            self.loop = RobotLoop(self.cfg, self.robot, ArmModel(self.cfg, robot_adds_gravity=True), self.q_home)
         self.ref_xy = self.robot_tip()[:2].copy()
 
-    def _feed_until_started(self, sensor: NetFT) -> None:
-        import threading
-
+    @contextlib.contextmanager
+    def _streaming(self) -> Iterator[None]:
+        """The sensor streams on its own while the rig is built, as a real one does; after that the fake arm
+        feeds it once a period."""
         stop = threading.Event()
 
         def feed() -> None:
@@ -62,10 +70,11 @@ class Rig:
 
         t = threading.Thread(target=feed, daemon=True)
         t.start()
-        sensor.start()
-        stop.set()
-        t.join()
-        sensor.start = lambda: None  # the backend starts its sensor: this one already streams
+        try:
+            yield
+        finally:
+            stop.set()
+            t.join()
 
     def robot_tip(self) -> np.ndarray:
         return self.arm.sim.true_tip_pos()
@@ -124,12 +133,25 @@ def test_setup_load_limits_and_gravity(rig: Rig) -> None:
     assert rig.robot.stats.ticks > 1000 and rig.robot.stats.success_rate == 1.0
 
 
-def test_homing_from_elsewhere_then_control() -> None:
+def test_homing_from_elsewhere_then_control(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Force control starts inside a 1 ms period (after homing, after a re-arm): the gains it needs were
+    solved when the loop was built (the table takes most of a second; a real arm stops after 20 ms)."""
     rig = Rig(q_offset_rad=np.array([0.25, -0.2, 0.1, 0.2, 0.0, -0.2, 0.3]))
+
+    def solved_in_a_period(*args: object) -> None:
+        raise AssertionError("a gain schedule solved inside a control period")
+
+    monkeypatch.setattr(controller_module, "GainSchedule", solved_in_a_period)
     try:
         rig.run_until(lambda: rig.loop.ready, "home")
         assert np.abs(rig.arm.sim.read().q_rad - rig.q_home).max() <= rig.cfg.robot.home_tolerance_rad
         assert rig.arm.max_rate_nm_s <= 1000.0 * 1.001 and rig.loop.fault is None
+        assert rig.loop.controller.gain_schedule is rig.loop.gains
+        inject_reflex(rig.arm)
+        rig.run_until(lambda: rig.loop.fault is not None, "faulted", 5)
+        rig.loop.rearm()
+        rig.run_until(lambda: rig.loop.ready, "home again")
+        assert rig.loop.controller.gain_schedule is rig.loop.gains
     finally:
         rig.close()
 
