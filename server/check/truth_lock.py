@@ -8,8 +8,9 @@ so an episode shows what is left of an error when that part is perfect.
   of the wrench's estimate (no noise, no filter lag); its own loop (gains, curvature learning,
   rate limits) runs as it is;
 * ``true-reference``: while sliding, the reference axis is the true normal every period and its
-  feed-forward turn rate the true normal's, so what is left is the arm following the reference
-  and the force loop under a curved path.
+  feed-forward turn rate the true normal's (and the curvature the curve governor reads, the true
+  one along the sliding), so what is left is the arm following the reference and the force loop
+  under a curved path.
 
 With ``wrench`` the controller's own lock runs.
 """
@@ -56,6 +57,10 @@ class TrueReferenceLock(SurfaceAlignment):
         self.rot_ref = pin.exp3(rotation_onto(self.axis, n)[0]) @ self.rot_ref
         prev, self._normal_prev = self._normal_prev, n
         self.omega_ref_rad_s[:] = 0.0 if prev is None else cross3(prev, n) / self.dt_s
+        v = tangential_velocity_w
+        # the curve governor reads the learnt curvature: give it the true one (the wrench's would be
+        # learnt against a reference it no longer sets, and held the tool to a crawl)
+        self.turn_per_m = np.outer(self.omega_ref_rad_s, v) / float(v @ v)
         return tilt
 
 

@@ -93,6 +93,9 @@ def test_truth_locks_read_the_simulators_normal_while_sliding(lock: str) -> None
     assert max(turned) > 5.0  # 30 mm over a 0.1 m cylinder: the normal turns some 15 deg
     # one period of motion separates the reading from the truth it is compared with
     assert max(gaps) < 0.1, max(gaps)
+    if lock == "true-reference":  # the curve governor reads the true curvature, not what the wrench's lock learnt
+        centre_path_per_m = 1.0 / (0.1 + cfg.tool.contact_radius_m)
+        assert ep.controller.governor.curvature_per_m == pytest.approx(centre_path_per_m, rel=0.1)
 
 
 def test_a_truth_lock_needs_a_controller_with_a_surface_lock() -> None:
