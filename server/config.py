@@ -633,13 +633,6 @@ class ControllerConfig(_Section):
         "0.1 m cylinder under 50 mm/s) to 4.4-5.5 deg; at 57 deg/s (0.1 m/s) it fell behind and lost the contact "
         "from 30 kN/m, from 10 kN/m with 5 ms of F/T delay (measured)"
     )
-    curve_turn_accel_max_deg_s2: float = Field(
-        64.0, ge=0.0, description="deg/s^2; on a curve the reference's acceleration is held so the normal's turn "
-        "speeds up, slows and turns round at most this fast (acceleration <= this / the learnt curvature; 0 = off). "
-        "Turning round faster, the tool's turn lags and it overshoots the reference to catch up: the full "
-        "matrix's adaptive rows passed 100/120 without the limit and 113/120 at 64; at 128 the cylinder rows "
-        "passed 45/60 against 50/60 at 64 (measured)"
-    )
     curve_radius_min_m: float = Field(
         0.1, gt=0.0, description="the tightest curve the controller is specified for: at the start of a contact, "
         "until the surface lock's curvature learning has settled, the surface is taken to curve this tightly"

@@ -68,7 +68,7 @@ class SurfaceAlignment:
         self._wrench = LowPass(cfg.filter_time_constant_s, dt_s)  # (force, moment), world
         self.tilt_rad = 0.0
         self.sliding = False
-        self.sliding_m = 0.0  # distance slid in contact: the evidence behind turn_per_m
+        self.sliding_s = 0.0  # time slid in contact: the evidence behind turn_per_m
         self.turn_per_m = np.zeros((3, 3))  # learnt turn rate per sliding velocity (rad/m, world): curvature
         self.omega_ref_rad_s = np.zeros(3)  # the reference's turn rate this period (world)
         self.normal_w: np.ndarray | None = None  # the last contact normal read from the wrench (world, inward)
@@ -145,7 +145,7 @@ class SurfaceAlignment:
         feedforward = np.zeros(3)
         if self.sliding:  # adaptive curvature: the turn rate a curve asks for is K v_t, learnt from the error
             v = tangential_velocity_w
-            self.sliding_m += float(np.linalg.norm(v)) * self.dt_s
+            self.sliding_s += self.dt_s
             share = gain / c.sliding_gain_1_s if c.sliding_gain_1_s > 0.0 else 0.0
             learn = c.sliding_integral_1_s2 * share**2  # stays critically damped with the gain
             self.turn_per_m += (learn * self.dt_s / float(v @ v)) * np.outer(error, v)
