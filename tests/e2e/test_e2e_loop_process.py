@@ -19,8 +19,8 @@ LOOP_WINDOW_S = 2.0
 
 
 def wait_loop_running(console, timeout_s: float = 20.0) -> dict:
-    """The loop's timing once it has run 100 periods in its window (the console renders from the
-    start posture before its loop process has run, and a loaded machine starts that process late)."""
+    """The loop's timing once it has run 100 periods in its window: the console may answer and render
+    before its loop has run that long (on a loaded machine its process starts late)."""
     deadline = time.monotonic() + timeout_s
     while (loop := console.get(f"/api/loop?window_s={LOOP_WINDOW_S:g}"))["periods"] <= 100:
         assert time.monotonic() < deadline, loop
