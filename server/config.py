@@ -419,7 +419,10 @@ class ForceConfig(_Section):
         "to have for gain_margin (the simulated plate has ~0.35)"
     )
     undamped_gain_margin: float = Field(
-        1.2, ge=1.0, description="the gain margin that must hold on a surface with no damping at all"
+        1.4, ge=1.0, description="the gain margin that must hold on a surface with no damping at all; also the "
+        "room for a surface stiffer along the normal than where it was estimated (the simulated cylinder, a body on "
+        "a vertical spring, is 1 / cos^2 stiffer on its flank: 25 % at the 0.1 m one's stroke end): at 1.2 the 0.1 m "
+        "cylinder at 500 N/m with 5 ms and 20 mm/s rang at its turn-rounds, 0.27 N RMS against 0.04 at 1.4 (measured)"
     )
     mass_margin: float = Field(
         1.5, ge=1.0, description="the arm's apparent mass along the normal may be up to this times the model's "
@@ -632,6 +635,12 @@ class ControllerConfig(_Section):
         "fast under the tool (speed <= this / the learnt curvature; 0 = off). The surface lock follows 29 deg/s (a "
         "0.1 m cylinder under 50 mm/s) to 4.4-5.5 deg; at 57 deg/s (0.1 m/s) it fell behind and lost the contact "
         "from 30 kN/m, from 10 kN/m with 5 ms of F/T delay (measured)"
+    )
+    curve_turn_accel_max_deg_s2: float = Field(
+        64.0, ge=0.0, description="deg/s^2; on a learnt curve the reference's acceleration is held so the normal's "
+        "turn speeds up, slows and turns round at most this fast (acceleration <= this / the learnt curvature; 0 = "
+        "off). Turning round faster, the tool's turn lags and it overshoots the reference to catch up (measured: "
+        "the 0.1 m cylinder at 10 kN/m and 50 mm/s 0.135 -> 0.098 N)"
     )
     curve_radius_min_m: float = Field(
         0.1, gt=0.0, description="the tightest curve the controller is specified for: at the start of a contact, "

@@ -42,7 +42,7 @@ from .bound import LoopTiming
 from .contact import Mode, ModeMachine, Phase
 from .filters import LowPass, RunningStats
 from .gains import GainSchedule
-from .governor import CurveGovernor
+from .governor import CurveGovernor, CurveLimit
 from .hybrid import HybridTorque
 from .limits import TorqueLimiter
 from .model import ArmModel
@@ -417,13 +417,14 @@ class Controller:
         """Operator reference, limited (``reference``, slower on a curve: ``governor``) and filtered; the touch
         point while it is held."""
         goal = self._hold_xy if self._hold_xy is not None else ref_xy_m
-        limit = None  # off the surface a curve does not matter
+        limit = CurveLimit()  # off the surface a curve does not matter
         if self.machine.mode == Mode.CONTACT:
-            limit = self.governor.speed_limit_m_s(self.alignment.turn_per_m, self.reference.heading(goal),
-                                                  self.alignment.sliding_s)
-        ref = self.reference.step(goal, limit)
-        held = limit is not None and self.reference.speed_m_s >= limit * (1.0 - 1e-9)
-        self._curve_speed_m_s = limit if held else None
+            limit = self.governor.step(self.alignment.turn_per_m, self.reference.heading(goal),
+                                       self.alignment.sliding_s)
+        ref = self.reference.step(goal, limit.speed_m_s, limit.accel_m_s2)
+        speed = limit.speed_m_s
+        held = speed is not None and self.reference.speed_m_s >= speed * (1.0 - 1e-9)
+        self._curve_speed_m_s = speed if held else None
         return ref
 
     def _output(self, tau: np.ndarray, arm, ref_point: np.ndarray, f_n: float, wrench: np.ndarray) -> ControlOutput:

@@ -32,12 +32,15 @@ class ReferenceLimiter:
         self.pos = np.array(start_xy_m, dtype=float)[:2]
         self.vel = np.zeros(2)
 
-    def step(self, target_xy_m: np.ndarray, dt_s: float, speed_max_m_s: float | None = None) -> np.ndarray:
-        """One tick toward the target, at most ``speed_max_m_s`` if given (never above ``v_max``)."""
+    def step(self, target_xy_m: np.ndarray, dt_s: float, speed_max_m_s: float | None = None,
+             accel_max_m_s2: float | None = None) -> np.ndarray:
+        """One tick toward the target, at most ``speed_max_m_s`` and ``accel_max_m_s2`` if given (never above
+        ``v_max`` and ``a_max``)."""
         v_max = self.v_max if speed_max_m_s is None else min(speed_max_m_s, self.v_max)
+        a_max = self.a_max if accel_max_m_s2 is None else min(accel_max_m_s2, self.a_max)
         err = np.asarray(target_xy_m) - self.pos
         dist = float(np.linalg.norm(err))
-        if dist < ARRIVED_M and float(np.linalg.norm(self.vel)) < self.a_max * dt_s:
+        if dist < ARRIVED_M and float(np.linalg.norm(self.vel)) < a_max * dt_s:
             self.pos = np.array(target_xy_m, dtype=float)
             self.vel[:] = 0.0
             return self.pos
@@ -45,7 +48,7 @@ class ReferenceLimiter:
         # target: n ticks of a_max*dt_s velocity decrements cover a*dt^2*n(n+1)/2. (The
         # continuous-time sqrt(2*a*dist) allows a little more, which near the target leaves a
         # velocity the last tick can only kill with a jump of ~10 x a_max.)
-        a_dt = self.a_max * dt_s
+        a_dt = a_max * dt_s
         n_ticks = math.sqrt(0.25 + 2 * dist / (a_dt * dt_s)) - 0.5
         speed = min(v_max, a_dt * n_ticks)
         v_des = err / dist * speed if dist > 0 else np.zeros(2)
@@ -76,9 +79,11 @@ class TangentialReference:
         """Where the limited reference is now (before the filter): where a held reference stops."""
         return self.limiter.pos
 
-    def step(self, goal_xy_m: np.ndarray, speed_max_m_s: float | None = None) -> np.ndarray:
-        """One control period toward the goal (at most ``speed_max_m_s`` if given); returns the filtered reference."""
-        return self._filter(self.limiter.step(goal_xy_m, self.dt_s, speed_max_m_s))
+    def step(self, goal_xy_m: np.ndarray, speed_max_m_s: float | None = None,
+             accel_max_m_s2: float | None = None) -> np.ndarray:
+        """One control period toward the goal (at most ``speed_max_m_s`` and ``accel_max_m_s2`` if given); returns
+        the filtered reference."""
+        return self._filter(self.limiter.step(goal_xy_m, self.dt_s, speed_max_m_s, accel_max_m_s2))
 
     @property
     def speed_m_s(self) -> float:

@@ -118,6 +118,28 @@ def test_a_lower_speed_limit_is_kept_and_the_reference_still_arrives(cfg):
     assert np.linalg.norm(np.diff(back, axis=0), axis=1).max() / dt <= c.ref_speed_max_m_s * (1 + 1e-9)  # never above
 
 
+def test_a_lower_acceleration_limit_holds_through_a_turn_round_and_the_reference_still_arrives(cfg):
+    """On a curve the governor lowers the acceleration: the reference speeds up, brakes and turns round at
+    it, still stops on its target without passing it, and is never above the configured limit."""
+    dt = 0.001
+    c = cfg.controller
+    gentle = 0.1 * c.ref_accel_max_m_s2
+    lim = limiter(cfg, [0.40, 0.0])
+    pos = [lim.pos.copy()]
+    for i in range(4000):
+        goal = np.array([0.45 if i < 500 else 0.40, 0.0])  # out, then back before it got there
+        pos.append(lim.step(goal, dt, None, gentle).copy())
+    pos = np.array(pos)
+    vel = np.diff(pos, axis=0) / dt
+    acc = np.linalg.norm(np.diff(np.vstack([np.zeros(2), vel, np.zeros(2)]), axis=0), axis=1) / dt
+    assert acc.max() <= gentle * (1 + 1e-6)
+    assert vel[:, 0].max() > 0.0 > vel[:, 0].min()  # it did turn round
+    assert pos[:, 0].max() < 0.45 and pos[:, 0].min() >= 0.40 and np.array_equal(pos[-1], [0.40, 0.0])
+    back = [lim.step(np.array([0.45, 0.0]), dt, None, 10 * c.ref_accel_max_m_s2).copy() for _ in range(100)]
+    acc = np.abs(np.diff(np.diff(np.array(back)[:, 0]))) / dt**2
+    assert acc.max() <= c.ref_accel_max_m_s2 * (1 + 1e-6)  # never above the configured limit
+
+
 def test_the_reference_reports_its_heading_and_arrival(cfg):
     ref = TangentialReference(cfg.controller, np.array([0.44, 0.0]), cfg.sim.timestep_s)
     goal = np.array([0.44, 0.01])
