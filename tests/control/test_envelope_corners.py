@@ -3,7 +3,7 @@
 Short scored episodes (``touchteleop.check.episode``: approach, estimation ramp, a short hold,
 a lead-in and a stroke across the centre) at the envelope's hardest corners, with the issue's
 targets as the bounds (``targets``): the stiffest surface with the slowest sensor, the softest at
-the highest speed, the steepest incline and the tightest curve.
+the highest speed, the steepest incline, the tightest curve (also soft, with the slowest sensor).
 """
 
 from __future__ import annotations
@@ -118,12 +118,24 @@ def test_tightest_curve_meets_the_accuracy_targets(tightest_curve: dict) -> None
 
 
 @pytest.mark.timeout(300)
+def test_tightest_curve_on_the_softest_surface_with_the_slowest_sensor_does_not_ring() -> None:
+    """500 N/m with 5 ms: at the stroke's ends the simulated cylinder is 25 % stiffer along the normal than at the
+    crest where it was estimated, and with the undamped gain margin at 1.2 the force rang there after every
+    turn-round (0.38 N RMS, +-1.9 N); the margin covers it."""
+    r = _run(surface="cylinder", radius_m=0.1, stiffness_n_per_m=500.0, delay_ms=5.0, speed_m_s=0.05, hold_s=0.5)
+    assert r["contact_losses"] == 0
+    assert passed(r), _failures(r)
+
+
+@pytest.mark.timeout(300)
 def test_tightest_curve_at_the_highest_speed_keeps_contact_by_slowing() -> None:
     """A 0.1 m cylinder asked for at 0.1 m/s on the stiffest surface with the slowest sensor: its normal would
     turn at 57 deg/s, faster than the surface lock follows (the contact was lost, twice). The curve governor
-    slows the reference to the lock's turn rate: the contact holds at every step, at a governed speed."""
+    slows the reference to the lock's turn rate, and its turn-rounds to the lock's turn acceleration: the
+    contact holds at every step, at a governed speed, within the 0.3 N target (0.46 N with turn-rounds at the
+    configured acceleration)."""
     r = _run(surface="cylinder", radius_m=0.1, stiffness_n_per_m=50000.0, delay_ms=5.0, speed_m_s=0.1, hold_s=0.5)
     assert r["contact_losses"] == 0 and r["separated_ms"] == 0.0
-    assert r["min_force_sliding_n"] > 0.5 * r["target_n"], _failures(r)
+    assert r["min_force_sliding_n"] > 0.5 * r["target_n"] and r["rms_force_err_n"] <= 0.3, _failures(r)
     turn_max = math.radians(Config().controller.curve_turn_max_deg_s)
     assert r["speed_sliding_m_s"] <= 1.2 * turn_max * 0.1  # at the governor's speed (R 0.1 m), not the 0.1 asked

@@ -104,7 +104,10 @@ def test_a_frozen_page_wakes_to_a_released_robot_that_presses_only_after_a_new_t
         forces = not_pressing_for(console, 3.0)
         st = console.state()
         assert max(forces) == 0.0 and st["mode"] == "free" and not st["consent"], (max(forces), st)
-        assert "released while you were away" in page.get_by_test_id("consent-notice").text_content()
+        # What the woken page says, once it shows the live state again: on a loaded machine its first
+        # frames after the freeze come seconds late (seen: a state from mid-freeze 3 s after waking).
+        page.wait_for_function("""() => document.querySelector('[data-testid=consent-notice]').textContent
+            .includes('released while you were away')""", timeout=20000)
         tap_the_tool(page, console)  # a new touch
         wait_state(console, regulating, CONTACT_WAIT_S, "contact after the new touch")
         log = console.log_tail(400)
