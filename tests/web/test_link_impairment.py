@@ -37,10 +37,13 @@ async def stroke_in_contact(srv, cfg: Config) -> tuple[bool, np.ndarray]:
         return run.finished, np.array(forces)
 
 
-def test_impaired_input_link_keeps_contact_stable(server):
+def test_impaired_input_link_keeps_contact_stable():
+    # Both strokes on a fresh console, like for like: the shared one starts wherever earlier tests
+    # left it, and its clean stroke once read 0.04 N against 0.08-0.13 N on a fresh console.
     cfg = Config()
     target = cfg.controller.force.target_n
-    finished, clean = asyncio.run(stroke_in_contact(server, cfg))
+    with launch_server() as srv:
+        finished, clean = asyncio.run(stroke_in_contact(srv, cfg))
     assert finished
     impaired_args = ("link.input_delay_ms=100", "link.input_jitter_ms=20", "link.input_loss=0.05")
     with launch_server(*impaired_args) as srv:
