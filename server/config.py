@@ -518,8 +518,12 @@ class AlignConfig(_Section):
         "estimate's noise turns the tool, and each turn is a depth drift under the sweep (at 2 /s the sliding RMS on "
         "a flat 50 kN/m plate was 0.108 N, at 0.5 /s 0.086, measured)"
     )
-    sliding_quiet_deg: float = Field(1.0, ge=0.0, description="deg; below it the sliding gain is the quiet one")
-    sliding_full_deg: float = Field(2.5, ge=0.0, description="deg; above it the sliding gain is the full one")
+    sliding_quiet_deg: float = Field(
+        1.0, ge=0.0, description="deg; below it the sliding gain is the quiet one (the wrench normal's noise; with the "
+        "path reading it scales with the blended normal's noise, sqrt(1 - path weight))"
+    )
+    sliding_full_deg: float = Field(2.5, ge=0.0, description="deg; above it the sliding gain is the full one (scaled "
+                                    "as sliding_quiet_deg)")
     still_gain_1_s: float = Field(
         2.0, ge=0.0, description="the same when still after the first alignment (0 = hold): slow, so the "
         "estimate's noise averages out"
@@ -547,6 +551,23 @@ class AlignConfig(_Section):
     lead_filter_lag: bool = Field(
         True, description="while sliding, turn the filtered normal on by the curvature rate K v_t times the "
         "filter's time constant (its lag)"
+    )
+    sliding_cross_gain_1_s: float = Field(
+        0.5, ge=0.0, description="the sliding gain for the tilt across the tip's path (at most the sliding gain): a "
+        "sweep's depth drift comes from the tilt along it, and across it the wrench's noise is all there is to follow "
+        "on most surfaces (the 0.1 m cylinder at 50 kN/m with 5 ms: 0.28 -> 0.17 N with the path reading, measured)"
+    )
+    path_normal: bool = Field(
+        True, description="while sliding on a surface of known stiffness, read the normal's component along the "
+        "tip's path from the path (a tip in contact moves across the normal), blended with the wrench's by their noise"
+    )
+    path_speed_noise_m_s: float = Field(
+        0.00025, gt=0.0, description="the tip's speed along the normal the path cannot tell from a tilt (vibration, "
+        "the model's error): the path's error is this over the sliding speed (0.3 deg at 50 mm/s on 50 kN/m, measured)"
+    )
+    wrench_normal_noise_deg: float = Field(
+        0.7, gt=0.0, description="the filtered wrench normal's error (0.5-0.8 deg on the 0.1 m cylinder at 50 mm/s, "
+        "measured): weighs the path's reading against it"
     )
     min_force_n: float = Field(0.5, gt=0.0, description="no alignment below this normal force")
     aligned_deg: float = Field(1.0, gt=0.0, description="alignment done below this tilt error")

@@ -28,11 +28,12 @@ from ..sim.robot import SimRobot
 
 
 class TrueNormalLock(SurfaceAlignment):
-    """The controller's lock, reading the true normal (unfiltered, so no lead for a filter's lag)."""
+    """The controller's lock, reading the true normal (unfiltered, so no lead for a filter's lag, and
+    nothing taken from the tip's path)."""
 
     def __init__(self, base: SurfaceAlignment, robot: SimRobot) -> None:
-        cfg = base.cfg.model_copy(update={"lead_filter_lag": False})
-        super().__init__(cfg, base.lever_m, base.radius_m, base.dt_s, base.rot_ref)
+        cfg = base.cfg.model_copy(update={"lead_filter_lag": False, "path_normal": False})
+        super().__init__(cfg, base.lever_m, base.radius_m, base.dt_s, base.rot_ref, base.curvature_max_per_m)
         self.robot = robot
 
     def measured_normal(self, force_w: np.ndarray, moment_centre_w: np.ndarray) -> np.ndarray:
@@ -43,13 +44,15 @@ class TrueReferenceLock(SurfaceAlignment):
     """The controller's lock when still; while sliding the reference is the true normal."""
 
     def __init__(self, base: SurfaceAlignment, robot: SimRobot) -> None:
-        super().__init__(base.cfg, base.lever_m, base.radius_m, base.dt_s, base.rot_ref)
+        super().__init__(base.cfg, base.lever_m, base.radius_m, base.dt_s, base.rot_ref,
+                         base.curvature_max_per_m)
         self.robot = robot
         self._normal_prev: np.ndarray | None = None
 
     def update(self, force_w: np.ndarray, moment_w: np.ndarray, tool_axis: np.ndarray,
-               tangential_velocity_w: np.ndarray, still_gain_1_s: float, may_slide: bool = True) -> float:
-        tilt = super().update(force_w, moment_w, tool_axis, tangential_velocity_w, still_gain_1_s, may_slide)
+               velocity_w: np.ndarray, still_gain_1_s: float, may_slide: bool = True,
+               stiffness_n_per_m: float | None = None) -> float:
+        tilt = super().update(force_w, moment_w, tool_axis, velocity_w, still_gain_1_s, may_slide, stiffness_n_per_m)
         if not self.sliding:
             self._normal_prev = None
             return tilt
@@ -57,7 +60,7 @@ class TrueReferenceLock(SurfaceAlignment):
         self.rot_ref = pin.exp3(rotation_onto(self.axis, n)[0]) @ self.rot_ref
         prev, self._normal_prev = self._normal_prev, n
         self.omega_ref_rad_s[:] = 0.0 if prev is None else cross3(prev, n) / self.dt_s
-        v = tangential_velocity_w
+        v = velocity_w - float(velocity_w @ self.axis) * self.axis
         # the curve governor reads the learnt curvature: give it the true one (the wrench's would be
         # learnt against a reference it no longer sets, and held the tool to a crawl)
         self.turn_per_m = np.outer(self.omega_ref_rad_s, v) / float(v @ v)

@@ -124,7 +124,7 @@ class Controller:
         self._inertia_filter = LowPass(wrench_filter_s, self.dt_s)
         self.machine = ModeMachine(c.contact, c.estimator.enabled, math.radians(c.align.aligned_deg), self.dt_s)
         self.alignment = SurfaceAlignment(c.align, alignment_lever_m(cfg), cfg.tool.contact_radius_m, self.dt_s,
-                                          TOOL_DOWN)
+                                          TOOL_DOWN, 1.0 / c.curve_radius_min_m)
         self.gain_schedule = gains if gains is not None else gain_schedule(cfg, model, q0_rad)
         self.admittance = NormalAdmittance(self.gain_schedule.prior, c.force)
         self.estimator = StiffnessEstimator(c.estimator)
@@ -321,11 +321,10 @@ class Controller:
         if mode == Mode.HOLD:
             self._walk_depth_to(self._retract_z_m)
             return
-        axis = self.alignment.axis
-        v_t = twist[:3] - float(twist[:3] @ axis) * axis
         if phase == Phase.ALIGN:
             self._target_n = self._toward(self._target_n, c.contact.align_force_n)
-            self.alignment.update(force_w, moment_w, arm.tip_rot[:, 2], v_t, c.align.rate_gain_1_s, may_slide=False)
+            self.alignment.update(force_w, moment_w, arm.tip_rot[:, 2], twist[:3], c.align.rate_gain_1_s,
+                                  may_slide=False)
         elif phase == Phase.ESTIMATE:
             if t < self._estimate_t0:  # first down from align_force_n to the ramp's start, and settle
                 self._target_n = self._toward(self._target_n, c.estimator.ramp_start_n)
@@ -339,7 +338,8 @@ class Controller:
         else:
             previous_n = self._target_n
             self._target_n = self._regulate_target(t)
-            self.alignment.update(force_w, moment_w, arm.tip_rot[:, 2], v_t, c.align.still_gain_1_s)
+            self.alignment.update(force_w, moment_w, arm.tip_rot[:, 2], twist[:3], c.align.still_gain_1_s,
+                                  stiffness_n_per_m=self.estimate.stiffness_n_per_m if self.estimate else None)
             if f_n < c.contact.release_n:  # the surface went away or bounced off: no chasing it while the mode
                 self.admittance.pause()  # machine decides (a stiff inner loop follows a chase at full speed)
             else:

@@ -114,7 +114,8 @@ def test_alignment_filter_runs_while_the_reference_is_held() -> None:
     """Still with the reference held, then a sweep: the first estimate is the settled one, not one noisy sample."""
     cfg = load_config()
     a = cfg.controller.align
-    align = SurfaceAlignment(a, alignment_lever_m(cfg), cfg.tool.contact_radius_m, 0.001, TOOL_DOWN)
+    align = SurfaceAlignment(a, alignment_lever_m(cfg), cfg.tool.contact_radius_m, 0.001, TOOL_DOWN,
+                             1.0 / cfg.controller.curve_radius_min_m)
     rng = np.random.default_rng(0)
     axis = align.axis.copy()
     force, moment = _pressing_wrench(align, axis, 5.0, np.zeros(3))
@@ -128,13 +129,61 @@ def test_alignment_filter_runs_while_the_reference_is_held() -> None:
     assert math.degrees(math.acos(float(align.normal_w @ axis))) < 1.0
 
 
+def _sliding_lock(cfg) -> SurfaceAlignment:
+    return SurfaceAlignment(cfg.controller.align, alignment_lever_m(cfg), cfg.tool.contact_radius_m, 0.001, TOOL_DOWN,
+                            1.0 / cfg.controller.curve_radius_min_m)
+
+
+def test_path_reading_takes_the_along_path_tilt_from_the_tip_motion() -> None:
+    """A wrench that reads the normal 2 deg off along the sweep: on a stiff surface the tip's path, which
+    runs across the true normal, takes most of that out; with the stiffness unknown it stays."""
+    cfg = load_config()
+    true_normal = TOOL_DOWN[:, 2]
+    path = np.array([1.0, 0.0, 0.0])  # across the true normal
+    tilted = pin.exp3(math.radians(2.0) * cross3(true_normal, path)) @ true_normal  # off along the path
+    along_deg = {}
+    for stiffness in (None, 50000.0):
+        align = _sliding_lock(cfg)
+        force, moment = _pressing_wrench(align, tilted, 5.0, np.zeros(3))
+        align.update(force, moment, align.axis, 0.05 * path, 0.0, stiffness_n_per_m=stiffness)
+        assert align.sliding
+        along_deg[stiffness] = math.degrees(math.asin(float(align.normal_w @ path)))
+    assert abs(along_deg[None]) == pytest.approx(2.0, abs=0.05)
+    assert abs(along_deg[50000.0]) < 0.5
+
+
+def test_path_weight_falls_where_the_surface_gives_or_the_tip_barely_moves() -> None:
+    cfg = load_config()
+    align = _sliding_lock(cfg)
+    stiff, soft = align.path_weight(0.05, 5.0, 50000.0), align.path_weight(0.05, 5.0, 500.0)
+    assert stiff > 0.75 and soft < 0.05
+    assert align.path_weight(0.005, 5.0, 50000.0) < 0.5 * stiff
+
+
+def test_sliding_follows_the_tilt_across_its_path_at_the_quieter_gain() -> None:
+    """The same tilt error along and across the sweep: across it the reference turns at the cross gain."""
+    cfg = load_config()
+    a = cfg.controller.align
+    path = np.array([1.0, 0.0, 0.0])
+    rates = {}
+    for name, turn_axis in (("along", cross3(TOOL_DOWN[:, 2], path)), ("across", path)):
+        align = _sliding_lock(cfg)
+        tilted = pin.exp3(math.radians(3.0) * turn_axis) @ align.axis
+        force, moment = _pressing_wrench(align, tilted, 5.0, np.zeros(3))
+        align.update(force, moment, align.axis, 0.05 * path, 0.0)
+        rates[name] = float(np.linalg.norm(align.omega_ref_rad_s))
+    assert rates["along"] == pytest.approx(a.sliding_gain_1_s * math.radians(3.0), rel=0.05)
+    assert rates["across"] == pytest.approx(a.sliding_cross_gain_1_s * math.radians(3.0), rel=0.05)
+
+
 def test_first_alignment_keeps_its_rate_limit_while_the_tip_rolls() -> None:
     """Turning about the tip moves the tip point; in the first alignment that is not a sweep."""
     cfg = load_config()
     a = AlignConfig()
     rates = {}
     for may_slide in (False, True):
-        align = SurfaceAlignment(a, alignment_lever_m(cfg), cfg.tool.contact_radius_m, 0.001, TOOL_DOWN)
+        align = SurfaceAlignment(a, alignment_lever_m(cfg), cfg.tool.contact_radius_m, 0.001, TOOL_DOWN,
+                             1.0 / cfg.controller.curve_radius_min_m)
         tilted = pin.exp3(np.array([math.radians(15.0), 0.0, 0.0])) @ align.axis
         force, moment = _pressing_wrench(align, tilted, 3.0, np.zeros(3))
         align.update(force, moment, align.axis, np.array([0.0, 0.01, 0.0]), a.rate_gain_1_s, may_slide)
