@@ -555,7 +555,8 @@ class AlignConfig(_Section):
     sliding_cross_gain_1_s: float = Field(
         0.5, ge=0.0, description="the sliding gain for the tilt across the tip's path (at most the sliding gain): a "
         "sweep's depth drift comes from the tilt along it, and across it the wrench's noise is all there is to follow "
-        "on most surfaces (the 0.1 m cylinder at 50 kN/m with 5 ms: 0.28 -> 0.17 N with the path reading, measured)"
+        "on most surfaces (the 0.1 m cylinder at 50 kN/m with 5 ms, sliding RMS: 0.255 N with the path reading, 0.167 "
+        "with the tilt across the path held too, measured)"
     )
     path_normal: bool = Field(
         True, description="while sliding on a surface of known stiffness, read the normal's component along the "
