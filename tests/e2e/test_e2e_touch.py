@@ -33,12 +33,18 @@ def to_uv(box: dict, xy) -> tuple[float, float]:
     return (xy[0] - box["x"]) / box["width"], (xy[1] - box["y"]) / box["height"]
 
 
-def wait_settled(server, target_xy, tol_m: float, timeout_s: float = 8.0) -> dict:
+def wait_settled(server, target_xy, tol_m: float, timeout_s: float = 8.0, still_m: float = 1e-4) -> dict:
+    """The state once the tool is within tol_m of target_xy and has stopped (moved under still_m in 0.1 s):
+    near alone came while the tool and its reference were still closing in (the reference 1.06-1.62 mm off)."""
     deadline = time.monotonic() + timeout_s
+    previous = None
     while True:
         st = server.state()
-        if np.linalg.norm(np.array(st["ee"][:2]) - target_xy) < tol_m or time.monotonic() > deadline:
+        ee = np.array(st["ee"][:2])
+        still = previous is not None and np.linalg.norm(ee - previous) < still_m
+        if (np.linalg.norm(ee - target_xy) < tol_m and still) or time.monotonic() > deadline:
             return st
+        previous = ee
         time.sleep(0.1)
 
 
