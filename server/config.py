@@ -548,6 +548,12 @@ class AlignConfig(_Section):
     deadband_deg: float = Field(0.3, ge=0.0)
     still_speed_m_s: float = Field(0.004, gt=0.0, description="tangential speed below which the tool is still")
     filter_time_constant_s: float = Field(0.05, ge=0.0, description="low-pass of the tilt error")
+    unknown_curve_filter_s: float = Field(
+        0.02, ge=0.0, description="the same while sliding before the contact's curvature is learnt (the curve "
+        "governor's first 4 / omega_n of sliding): nothing learnt leads the filter's lag then, which is its time "
+        "constant times the normal's turn (the 0.1 m cylinder at 2 kN/m asked for 0.1 m/s, the first sweep's "
+        "alignment: 5.3 deg at 0.05 s, 3.8 at 0.02; flat 30 kN/m at 0.1 m/s, sliding RMS 0.046 -> 0.052 N, measured)"
+    )
     lead_filter_lag: bool = Field(
         True, description="while sliding, turn the filtered normal on by the curvature rate K v_t times the "
         "filter's time constant (its lag)"

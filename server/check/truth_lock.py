@@ -51,8 +51,9 @@ class TrueReferenceLock(SurfaceAlignment):
 
     def update(self, force_w: np.ndarray, moment_w: np.ndarray, tool_axis: np.ndarray,
                velocity_w: np.ndarray, still_gain_1_s: float, may_slide: bool = True,
-               stiffness_n_per_m: float | None = None) -> float:
-        tilt = super().update(force_w, moment_w, tool_axis, velocity_w, still_gain_1_s, may_slide, stiffness_n_per_m)
+               stiffness_n_per_m: float | None = None, curve_learnt: bool = True) -> float:
+        tilt = super().update(force_w, moment_w, tool_axis, velocity_w, still_gain_1_s, may_slide, stiffness_n_per_m,
+                              curve_learnt)
         if not self.sliding:
             self._normal_prev = None
             return tilt

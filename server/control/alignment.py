@@ -32,9 +32,10 @@ tilt error, K' = ``sliding_integral`` e v_t^T / |v_t|^2, which is an integral of
 proportional loop's lag rate / gain, and since the feed-forward scales with v_t it turns round
 with the sweep instead of having to be unlearnt. K is kept when still. The filtered estimate,
 which is ``filter_time_constant_s`` old, is turned on by K v_t over that time
-(``lead_filter_lag``). The torque law feeds the reference's turn rate ``omega_ref_rad_s``
-forward (the tool's orientation damps against it, filtered). Rotating a_ref about an axis
-across it keeps the tool's yaw.
+(``lead_filter_lag``); at a contact's first sweep, while K is still being learnt and leads
+nothing, the filter is the shorter ``unknown_curve_filter_s``. The torque law feeds the
+reference's turn rate ``omega_ref_rad_s`` forward (the tool's orientation damps against it,
+filtered). Rotating a_ref about an axis across it keeps the tool's yaw.
 
 While sliding on a surface whose stiffness is known, the normal's component along the tip's path
 is read from the path too: a tip in contact moves across the normal, so the tip centre's velocity
@@ -141,11 +142,13 @@ class SurfaceAlignment:
 
     def update(self, force_w: np.ndarray, moment_w: np.ndarray, tool_axis: np.ndarray,
                velocity_w: np.ndarray, still_gain_1_s: float, may_slide: bool = True,
-               stiffness_n_per_m: float | None = None) -> float:
+               stiffness_n_per_m: float | None = None, curve_learnt: bool = True) -> float:
         """One period of alignment; returns the filtered tilt error (rad) of the reference.
 
         Forces in N, moment in N m about the sensor, the tip centre's velocity in m/s, all world
-        frame; ``stiffness_n_per_m`` the surface's once estimated (None: the path is not read). While
+        frame; ``stiffness_n_per_m`` the surface's once estimated (None: the path is not read);
+        ``curve_learnt`` False while the contact's curvature is still being learnt (sliding, the wrench
+        is then read through ``unknown_curve_filter_s``: nothing learnt leads the filter's lag). While
         still the reference turns at ``still_gain_1_s`` per radian of tilt (0 = held). With
         ``may_slide`` False (the first alignment, the touch point held) the tool counts as still
         however fast the tip moves: turning about the tip rolls the contact point along the
@@ -161,6 +164,8 @@ class SurfaceAlignment:
         tangential_velocity_w = velocity_w - float(velocity_w @ self.axis) * self.axis
         self.sliding = may_slide and float(np.linalg.norm(tangential_velocity_w)) > c.still_speed_m_s
         moment_centre_w = moment_w - self.lever_m * cross3(tool_axis, force_w)
+        lag_s = c.filter_time_constant_s if curve_learnt or not self.sliding else c.unknown_curve_filter_s
+        self._reading.retune(lag_s)
         reading = self._reading(np.concatenate([force_w, moment_centre_w, velocity_w]))
         n_hat = self.measured_normal(reading[:3], reading[3:6])
         force_f = float(reading[:3] @ n_hat)
@@ -176,7 +181,7 @@ class SurfaceAlignment:
                 n_hat = n_hat - weight * float(n_hat @ path_hat) * path_hat
                 n_hat /= np.linalg.norm(n_hat)
         if self.sliding and c.lead_filter_lag:  # the filtered normal is tau old: turn it on by K v_t tau
-            n_hat = pin.exp3(self.turn_per_m @ tangential_velocity_w * c.filter_time_constant_s) @ n_hat
+            n_hat = pin.exp3(self.turn_per_m @ tangential_velocity_w * lag_s) @ n_hat
         self.normal_w = n_hat
         turn, self.tilt_rad = rotation_onto(self.axis, n_hat)
         gain = self.sliding_gain(self.tilt_rad, math.sqrt(1.0 - weight)) if self.sliding else still_gain_1_s

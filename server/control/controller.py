@@ -339,7 +339,8 @@ class Controller:
             previous_n = self._target_n
             self._target_n = self._regulate_target(t)
             self.alignment.update(force_w, moment_w, arm.tip_rot[:, 2], twist[:3], c.align.still_gain_1_s,
-                                  stiffness_n_per_m=self.estimate.stiffness_n_per_m if self.estimate else None)
+                                  stiffness_n_per_m=self.estimate.stiffness_n_per_m if self.estimate else None,
+                                  curve_learnt=not self.governor.unknown(self.alignment.sliding_s))
             if f_n < c.contact.release_n:  # the surface went away or bounced off: no chasing it while the mode
                 self.admittance.pause()  # machine decides (a stiff inner loop follows a chase at full speed)
             else:

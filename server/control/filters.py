@@ -14,10 +14,17 @@ class LowPass:
     """
 
     def __init__(self, time_constant_s: float, dt_s: float) -> None:
-        if time_constant_s < 0.0 or dt_s <= 0.0:
-            raise ValueError("LowPass needs time_constant_s >= 0 and dt_s > 0")
-        self.a = 1.0 if time_constant_s == 0.0 else 1.0 - math.exp(-dt_s / time_constant_s)
+        if dt_s <= 0.0:
+            raise ValueError("LowPass needs dt_s > 0")
+        self.dt_s = dt_s
+        self.retune(time_constant_s)
         self.y: np.ndarray | None = None
+
+    def retune(self, time_constant_s: float) -> None:
+        """A new time constant; the state is kept."""
+        if time_constant_s < 0.0:
+            raise ValueError("LowPass needs time_constant_s >= 0")
+        self.a = 1.0 if time_constant_s == 0.0 else 1.0 - math.exp(-self.dt_s / time_constant_s)
 
     def __call__(self, x: np.ndarray | float) -> np.ndarray:
         x = np.asarray(x, dtype=float)

@@ -139,3 +139,14 @@ def test_tightest_curve_at_the_highest_speed_keeps_contact_by_slowing() -> None:
     assert r["min_force_sliding_n"] > 0.5 * r["target_n"] and r["rms_force_err_n"] <= 0.3, _failures(r)
     turn_max = math.radians(Config().controller.curve_turn_max_deg_s)
     assert r["speed_sliding_m_s"] <= 1.2 * turn_max * 0.1  # at the governor's speed (R 0.1 m), not the 0.1 asked
+
+
+@pytest.mark.timeout(300)
+def test_tightest_curve_asked_for_the_highest_speed_aligns_from_the_first_sweep() -> None:
+    """2 kN/m, where the tip's path cannot read the normal (the surface's give moves the contact along it), asked
+    for 0.1 m/s with 5 ms: at the sweep's start no curvature is learnt to lead the wrench filter's lag, and with the
+    filter at its sliding 50 ms there the tool fell 5.1 deg behind the normal."""
+    r = _run(surface="cylinder", radius_m=0.1, stiffness_n_per_m=2000.0, delay_ms=5.0, speed_m_s=0.1, hold_s=0.5,
+             stroke_m=0.06)
+    assert r["contact_losses"] == 0
+    assert passed(r), _failures(r)
