@@ -176,6 +176,29 @@ def test_sliding_follows_the_tilt_across_its_path_at_the_quieter_gain() -> None:
     assert rates["across"] == pytest.approx(a.sliding_cross_gain_1_s * math.radians(3.0), rel=0.05)
 
 
+def test_while_the_curve_is_being_learnt_the_wrench_is_read_through_the_shorter_filter() -> None:
+    """Sliding, the normal steps 3 deg along the path: with the curve still being learnt (nothing learnt leads
+    the filter's lag) the lock reads the new normal at ``unknown_curve_filter_s``, once learnt at the longer
+    ``filter_time_constant_s``."""
+    cfg = load_config()
+    a = cfg.controller.align
+    path = np.array([1.0, 0.0, 0.0])
+    dt = 0.001
+    read = {}
+    for learnt in (False, True):
+        align = _sliding_lock(cfg)
+        force, moment = _pressing_wrench(align, align.axis, 5.0, np.zeros(3))
+        align.update(force, moment, align.axis, 0.05 * path, 0.0, curve_learnt=learnt)
+        stepped = pin.exp3(math.radians(3.0) * cross3(TOOL_DOWN[:, 2], path)) @ TOOL_DOWN[:, 2]
+        force, moment = _pressing_wrench(align, stepped, 5.0, np.zeros(3))
+        for _ in range(round(a.unknown_curve_filter_s / dt)):
+            align.update(force, moment, align.axis, 0.05 * path, 0.0, curve_learnt=learnt)
+        read[learnt] = math.degrees(math.acos(min(float(align.normal_w @ TOOL_DOWN[:, 2]), 1.0)))
+    assert a.unknown_curve_filter_s < a.filter_time_constant_s
+    assert read[False] == pytest.approx(3.0 * (1 - math.exp(-1)), abs=0.3)  # one time constant of the short filter
+    assert read[True] < 0.65 * read[False]
+
+
 def test_first_alignment_keeps_its_rate_limit_while_the_tip_rolls() -> None:
     """Turning about the tip moves the tip point; in the first alignment that is not a sweep."""
     cfg = load_config()
