@@ -28,7 +28,8 @@ from touchteleop.record.replay import build_timeline, read_frame
 FRAME_PERIOD_S = 1 / 30
 SAME_FRAME_MAX_DIFF = 4.0  # mean |diff| of 8-bit pixels: a JPEG decoded by two decoders, rescaled
 TIMEOUT_MS = 20_000
-IDLE_S = 2.0  # recorded after the drag, so the recording is long enough to time its playback
+IDLE_S = 2.0  # simulated time recorded after the drag, so the recording is long enough to time its playback
+IDLE_TIMEOUT_S = 30.0  # wall-clock bound on that idle, on a machine that simulates below real time
 
 
 @pytest.fixture(scope="module")
@@ -40,10 +41,20 @@ def recorded(tmp_path_factory):
                        "record.video_codec=jpeg") as server:
         name = post(server, "/api/record/start")["name"]
         asyncio.run(drive(server))
-        time.sleep(IDLE_S)
+        wait_simulated(server, IDLE_S)
         post(server, "/api/record/stop")
         wait_finished(server, [name])
         yield server, tmp / "rec" / name
+
+
+def wait_simulated(server, seconds: float) -> None:
+    """Until the server's simulation has run ``seconds`` on: the recording is in simulated time, and a loaded
+    machine simulates below real time."""
+    t0 = server.state()["t"]
+    deadline = time.monotonic() + IDLE_TIMEOUT_S
+    while server.state()["t"] - t0 < seconds:
+        assert time.monotonic() < deadline, f"the simulation did not run {seconds} s on in {IDLE_TIMEOUT_S} s"
+        time.sleep(0.05)
 
 
 def server_state(recorded) -> dict:
