@@ -17,13 +17,18 @@ class LowPass:
         if dt_s <= 0.0:
             raise ValueError("LowPass needs dt_s > 0")
         self.dt_s = dt_s
+        self.time_constant_s: float | None = None
         self.retune(time_constant_s)
         self.y: np.ndarray | None = None
 
     def retune(self, time_constant_s: float) -> None:
-        """A new time constant; the state is kept."""
+        """A new time constant; the state is kept (called every tick: the coefficient is worked out only on a
+        change)."""
+        if time_constant_s == self.time_constant_s:
+            return
         if time_constant_s < 0.0:
             raise ValueError("LowPass needs time_constant_s >= 0")
+        self.time_constant_s = time_constant_s
         self.a = 1.0 if time_constant_s == 0.0 else 1.0 - math.exp(-self.dt_s / time_constant_s)
 
     def __call__(self, x: np.ndarray | float) -> np.ndarray:
