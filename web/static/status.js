@@ -69,7 +69,7 @@ export class BarStatus {
       + "onto it (or, just after a touch, its curvature is not known yet)" : "";
     el.pct.textContent = progress === null ? "" : ` ${Math.round(100 * progress)} %`;
     el.mode.dataset.phase = words;
-    el.mode.dataset.progress = progress === null ? "" : progress.toFixed(2);
+    el.mode.dataset.progress = progress === null ? "" : String(progress);  // unrounded: the words round it
     el.mode.style.setProperty("--progress", `${100 * (progress ?? 0)}%`);
     el.mode.classList.toggle("pill-bad", words === "e-stop");
     el.mode.classList.toggle("pill-ok", words === "in contact");
