@@ -29,7 +29,8 @@ FRAME_PERIOD_S = 1 / 30
 SAME_FRAME_MAX_DIFF = 4.0  # mean |diff| of 8-bit pixels: a JPEG decoded by two decoders, rescaled
 TIMEOUT_MS = 20_000
 IDLE_S = 2.0  # simulated time recorded after the drag, so the recording is long enough to time its playback
-IDLE_TIMEOUT_S = 30.0  # wall-clock bound on that idle, on a machine that simulates below real time
+MIN_FRAMES = 30  # frames the recording holds at least, so scrubbing has somewhere to go
+IDLE_TIMEOUT_S = 60.0  # wall-clock bound on that idle, on a machine that simulates and renders below real time
 
 
 @pytest.fixture(scope="module")
@@ -39,21 +40,27 @@ def recorded(tmp_path_factory):
     # JPEG, so the API's frames can be checked byte for byte (test_record_video: H.264 replay)
     with launch_server(f"record.dir={tmp / 'rec'}", f"tasks.results_dir={tmp / 'results'}",
                        "record.video_codec=jpeg") as server:
+        frames0 = rendered(server)
         name = post(server, "/api/record/start")["name"]
         asyncio.run(drive(server))
-        wait_simulated(server, IDLE_S)
+        wait_idle(server, IDLE_S, frames0 + MIN_FRAMES + 1)
         post(server, "/api/record/stop")
         wait_finished(server, [name])
         yield server, tmp / "rec" / name
 
 
-def wait_simulated(server, seconds: float) -> None:
-    """Until the server's simulation has run ``seconds`` on: the recording is in simulated time, and a loaded
-    machine simulates below real time."""
+def rendered(server) -> int:
+    """Frames the server has rendered since it started."""
+    return int(get_json(server.url + "/healthz")["frames"])
+
+
+def wait_idle(server, seconds: float, frames: int) -> None:
+    """Until the simulation has run ``seconds`` on and the renderer has passed ``frames``: the recording is in
+    simulated time, and a loaded machine both simulates and renders below real time."""
     t0 = server.state()["t"]
     deadline = time.monotonic() + IDLE_TIMEOUT_S
-    while server.state()["t"] - t0 < seconds:
-        assert time.monotonic() < deadline, f"the simulation did not run {seconds} s on in {IDLE_TIMEOUT_S} s"
+    while server.state()["t"] - t0 < seconds or rendered(server) < frames:
+        assert time.monotonic() < deadline, f"not {seconds} s simulated and {frames} frames in {IDLE_TIMEOUT_S} s"
         time.sleep(0.05)
 
 
@@ -82,7 +89,7 @@ def test_timeline_lists_every_frame_and_the_api_serves_each_byte_for_byte(record
     images = recorded_images(path)
     timeline = get_json(f"{server.url}/api/recordings/{path.name}/timeline", token=server.token)
     frames = timeline["frames"]
-    assert len(frames) == len(images) > 30
+    assert len(frames) == len(images) > MIN_FRAMES
     assert [f["t"] for f in frames] == [t for t, _ in images]
     assert all(f["image"] for f in frames)
     for k in (0, len(frames) // 2, len(frames) - 1):
