@@ -7,6 +7,7 @@ import time
 import numpy as np
 import pytest
 from browser import ImageCamera, Touch
+from conftest import get_json
 
 TABLET = {"width": 1180, "height": 820}
 
@@ -244,12 +245,15 @@ def test_mouse_drag_works_too(browser, server):
     ctx.close()
 
 
-def test_frames_keep_arriving(page):
+def test_frames_keep_arriving(page, server):
+    """The page keeps painting what the server renders (the frame rate itself is `bench stream`'s: on a
+    loaded machine the renderer is what slows, not the stream)."""
     shown = lambda: int(page.locator("[data-testid=view]").get_attribute("data-frames-shown"))  # noqa: E731
-    first = shown()
+    rendered = lambda: int(get_json(server.url + "/healthz")["frames"])  # noqa: E731
+    first, first_rendered = shown(), rendered()
     time.sleep(3.0)
-    last = shown()
-    assert (last - first) / 3.0 >= 10.0
+    painted, made = shown() - first, rendered() - first_rendered
+    assert made >= 5 and painted >= made / 3, (painted, made)
 
 
 def test_closing_pages_leaves_no_tracebacks_in_the_server_log(browser, server):
