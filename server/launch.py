@@ -103,6 +103,10 @@ class Console:
     def config(self) -> dict:
         return self.get("/api/config")
 
+    def frames_rendered(self) -> int:
+        """Frames the console has rendered since it started (``/healthz``)."""
+        return int(self.get("/healthz")["frames"])
+
     def log_tail(self, lines: int = LOG_TAIL_LINES) -> str:
         """The last lines the server wrote (stdout and stderr together)."""
         try:

@@ -126,9 +126,9 @@ async def _sim_clock(c: Console) -> tuple[float, float, int]:
     """(wall time at the request's midpoint, sim time, frames rendered so far)."""
     w0 = time.perf_counter()
     state = await asyncio.to_thread(c.get, "/api/state")
-    health = await asyncio.to_thread(c.get, "/healthz")
+    frames = await asyncio.to_thread(c.frames_rendered)
     w1 = time.perf_counter()
-    return 0.5 * (w0 + w1), float(state["t"]), int(health["frames"])
+    return 0.5 * (w0 + w1), float(state["t"]), frames
 
 
 @dataclass

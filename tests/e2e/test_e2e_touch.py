@@ -7,7 +7,6 @@ import time
 import numpy as np
 import pytest
 from browser import ImageCamera, Touch
-from conftest import get_json
 
 TABLET = {"width": 1180, "height": 820}
 
@@ -249,10 +248,9 @@ def test_frames_keep_arriving(page, server):
     """The page keeps painting what the server renders (the frame rate itself is `bench stream`'s: on a
     loaded machine the renderer is what slows, not the stream)."""
     shown = lambda: int(page.locator("[data-testid=view]").get_attribute("data-frames-shown"))  # noqa: E731
-    rendered = lambda: int(get_json(server.url + "/healthz")["frames"])  # noqa: E731
-    first, first_rendered = shown(), rendered()
+    first, first_rendered = shown(), server.frames_rendered()
     time.sleep(3.0)
-    painted, made = shown() - first, rendered() - first_rendered
+    painted, made = shown() - first, server.frames_rendered() - first_rendered
     assert made >= 5 and painted >= made / 3, (painted, made)
 
 

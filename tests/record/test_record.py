@@ -118,14 +118,14 @@ async def drive(server) -> tuple[int, int]:
 def test_session_and_trial_round_trip(tmp_path):
     rec = tmp_path / "rec"
     with launch_server(f"record.dir={rec}", f"tasks.results_dir={tmp_path / 'results'}") as server:
-        frames0 = get_json(server.url + "/healthz")["frames"]
+        frames0 = server.frames_rendered()
         session = post(server, "/api/record/start")["name"]
         trial = post(server, "/api/trial/start", {"task": "sinusoid", "mode": "touch"})["trial"]
         pointer_events, mapped = asyncio.run(drive(server))
         post(server, "/api/trial/finish")
         time.sleep(0.5)
         assert post(server, "/api/record/stop")["name"] == session
-        frames = get_json(server.url + "/healthz")["frames"] - frames0
+        frames = server.frames_rendered() - frames0
         trial_file = f"sinusoid_{trial['condition']}_trial{trial['id']}.mcap"
         names = [r["name"] for r in get_json(server.url + "/api/recordings", token=server.token)["recordings"]]
         trial_name = next(n for n in names if n.endswith(trial_file))

@@ -19,6 +19,7 @@ import urllib.request
 import cv2
 import numpy as np
 import pytest
+from browser import wait_state
 from conftest import get_json, launch_server
 from test_record import drive, post, wait_finished
 
@@ -40,7 +41,7 @@ def recorded(tmp_path_factory):
     # JPEG, so the API's frames can be checked byte for byte (test_record_video: H.264 replay)
     with launch_server(f"record.dir={tmp / 'rec'}", f"tasks.results_dir={tmp / 'results'}",
                        "record.video_codec=jpeg") as server:
-        frames0 = rendered(server)
+        frames0 = server.frames_rendered()
         name = post(server, "/api/record/start")["name"]
         asyncio.run(drive(server))
         wait_idle(server, IDLE_S, frames0 + MIN_FRAMES + 1)
@@ -49,19 +50,12 @@ def recorded(tmp_path_factory):
         yield server, tmp / "rec" / name
 
 
-def rendered(server) -> int:
-    """Frames the server has rendered since it started."""
-    return int(get_json(server.url + "/healthz")["frames"])
-
-
 def wait_idle(server, seconds: float, frames: int) -> None:
     """Until the simulation has run ``seconds`` on and the renderer has passed ``frames``: the recording is in
     simulated time, and a loaded machine both simulates and renders below real time."""
     t0 = server.state()["t"]
-    deadline = time.monotonic() + IDLE_TIMEOUT_S
-    while server.state()["t"] - t0 < seconds or rendered(server) < frames:
-        assert time.monotonic() < deadline, f"not {seconds} s simulated and {frames} frames in {IDLE_TIMEOUT_S} s"
-        time.sleep(0.05)
+    wait_state(server, lambda s: s["t"] - t0 >= seconds and server.frames_rendered() >= frames, IDLE_TIMEOUT_S,
+               f"{seconds} s simulated and {frames} frames rendered")
 
 
 def server_state(recorded) -> dict:
