@@ -9,6 +9,8 @@ import pytest
 from browser import ImageCamera, Touch
 
 TABLET = {"width": 1180, "height": 820}
+STILL_SPAN_S = 0.1  # simulated time over which a settled tool moves under still_m
+SETTLE_WALL_S = 120.0  # wall-clock bound on a settle, however slow the machine simulates
 
 
 @pytest.fixture
@@ -35,17 +37,22 @@ def to_uv(box: dict, xy) -> tuple[float, float]:
 
 def wait_settled(server, target_xy, tol_m: float, timeout_s: float = 8.0, still_m: float = 1e-4) -> dict:
     """The state once the tool is within tol_m of target_xy and has stopped (moved under still_m in 0.1 s):
-    near alone came while the tool and its reference were still closing in (the reference 1.06-1.62 mm off)."""
-    deadline = time.monotonic() + timeout_s
-    previous = None
+    near alone came while the tool and its reference were still closing in (the reference 1.06-1.62 mm off).
+    Both spans are of simulated time, which a loaded machine runs below real time (bounded by SETTLE_WALL_S)."""
+    wall_deadline = time.monotonic() + SETTLE_WALL_S
+    st = server.state()
+    t_end, previous, previous_t = st["t"] + timeout_s, None, None
     while True:
         st = server.state()
         ee = np.array(st["ee"][:2])
-        still = previous is not None and np.linalg.norm(ee - previous) < still_m
-        if (np.linalg.norm(ee - target_xy) < tol_m and still) or time.monotonic() > deadline:
+        if previous_t is None or st["t"] - previous_t >= STILL_SPAN_S:
+            still = previous is not None and np.linalg.norm(ee - previous) < still_m
+            if np.linalg.norm(ee - target_xy) < tol_m and still:
+                return st
+            previous, previous_t = ee, st["t"]
+        if st["t"] > t_end or time.monotonic() > wall_deadline:
             return st
-        previous = ee
-        time.sleep(0.1)
+        time.sleep(0.02)
 
 
 def test_view_is_the_camera_image(page, server):
