@@ -550,10 +550,9 @@ class AlignConfig(_Section):
     filter_time_constant_s: float = Field(0.05, ge=0.0, description="low-pass of the tilt error")
     unknown_curve_filter_s: float = Field(
         0.02, ge=0.0, description="the same while sliding before the contact's curvature is learnt (the curve "
-        "governor's first 4 / omega_n of sliding): nothing learnt leads the filter's lag then, which is its time "
-        "constant times the normal's turn (the 0.1 m cylinder at 2 kN/m asked for 0.1 m/s, the first sweep's "
-        "alignment: 5.3 deg at 0.05 s, 4.0 at 0.02; the price, the first sweep's noise on soft flat ground: 2 kN/m at "
-        "0.1 m/s, sliding RMS 0.023-0.030 -> 0.047-0.055 N, measured)"
+        "governor's unknown phase): nothing learnt leads the filter's lag then, its time constant times the normal's "
+        "turn (the 0.1 m cylinder at 2 kN/m asked for 0.1 m/s, first-sweep alignment 5.3 deg at 0.05 s, 4.0 at 0.02, "
+        "measured; its price on soft flat ground is in the README)"
     )
     lead_filter_lag: bool = Field(
         True, description="while sliding, turn the filtered normal on by the curvature rate K v_t times the "
