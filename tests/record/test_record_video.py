@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import asyncio
 import base64
-import time
 
 import av
 import cv2
@@ -13,17 +12,22 @@ import numpy as np
 from conftest import get_json, launch_server
 from mcap.reader import make_reader
 from test_record import drive, post, wait_finished
-from test_replay import fetch
+from test_replay import fetch, wait_idle
 
 from touchteleop.record import iter_messages
+
+MIN_VIDEO = 6  # video frames the recording holds at least, so the drag shows between its first and last
+KEY_LAG = 3  # frames rendered after a recording opens before its keyframe (the encoder process lags; 1 measured)
+IDLE_S = 0.5  # simulated time recorded after the drag
 
 
 def test_h264_recording_decodes_and_replays(tmp_path):
     rec = tmp_path / "rec"
     with launch_server(f"record.dir={rec}", f"tasks.results_dir={tmp_path / 'results'}") as server:
+        frames0 = server.frames_rendered()
         name = post(server, "/api/record/start")["name"]
         asyncio.run(drive(server))
-        time.sleep(0.5)
+        wait_idle(server, IDLE_S, frames0 + KEY_LAG + MIN_VIDEO)
         post(server, "/api/record/stop")
         wait_finished(server, [name])
         path = rec / name
@@ -33,7 +37,7 @@ def test_h264_recording_decodes_and_replays(tmp_path):
         assert topics["/camera/video"] == "foxglove.CompressedVideo" and "/camera/image" not in topics
 
         video = [m for _, _, m in iter_messages(path, ["/camera/video"])]
-        assert len(video) > 5 and video[0]["key"]
+        assert len(video) >= MIN_VIDEO and video[0]["key"]
         decoder = av.CodecContext.create("h264", "r")
         decoder.thread_type = "SLICE"
         pictures = []
