@@ -6,11 +6,12 @@ import time
 
 import numpy as np
 import pytest
-from browser import ImageCamera, Touch
+from browser import ImageCamera, Touch, wait_state
 
 TABLET = {"width": 1180, "height": 820}
 STILL_SPAN_S = 0.1  # simulated time over which a settled tool moves under still_m
 SETTLE_WALL_S = 120.0  # wall-clock bound on a settle, however slow the machine simulates
+FRAMES_MADE = 10  # frames the server renders while the page is watched
 
 
 @pytest.fixture
@@ -256,9 +257,10 @@ def test_frames_keep_arriving(page, server):
     loaded machine the renderer is what slows, not the stream)."""
     shown = lambda: int(page.locator("[data-testid=view]").get_attribute("data-frames-shown"))  # noqa: E731
     first, first_rendered = shown(), server.frames_rendered()
-    time.sleep(3.0)
+    wait_state(server, lambda _: server.frames_rendered() - first_rendered >= FRAMES_MADE, SETTLE_WALL_S,
+               f"the server to render {FRAMES_MADE} frames")
     painted, made = shown() - first, server.frames_rendered() - first_rendered
-    assert made >= 5 and painted >= made / 3, (painted, made)
+    assert painted >= made / 3, (painted, made)
 
 
 def test_closing_pages_leaves_no_tracebacks_in_the_server_log(browser, server):
