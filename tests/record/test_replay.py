@@ -174,7 +174,9 @@ def test_replay_shows_the_recorded_frame_and_state_when_scrubbed(page, recorded)
         assert diffs[k] < SAME_FRAME_MAX_DIFF, diffs
         assert diffs[k] == min(diffs.values()), diffs
         force = timeline.frames[k]["state"]["normal_force"]
-        assert page.text_content("#hud-force") == f"{max(0.0, force):.1f} N"  # the panel shows the recording...
+        near = {j: timeline.frames[j]["state"]["normal_force"] for j in range(max(0, k - 2), min(len(images), k + 3))}
+        # the panel shows the recording (a miss names the frame and its neighbours' forces)...
+        assert page.text_content("#hud-force") == f"{max(0.0, force):.1f} N", (k, near)
         assert page.is_visible("[data-testid=hud-replayed]")  # ...marked as replayed
     # the bar stays live: the live robot is released (nobody drives), whatever the recording did
     recorded_modes = {f["state"]["mode"] for f in timeline.frames}
