@@ -81,3 +81,14 @@ def wait_state(console, predicate, timeout_s: float, what: str) -> dict:
             pytest.fail(f"timed out waiting for {what} ({timeout_s:g} s): mode {st.get('mode')}/{st.get('phase')}, "
                         f"F {st.get('normal_force')} N, fault {st.get('fault')}; state: {st}")
         time.sleep(0.1)
+
+
+IDLE_TIMEOUT_S = 60.0  # wall-clock bound on an idle, on a machine that simulates and renders below real time
+
+
+def wait_idle(console, seconds: float, frames: int) -> None:
+    """Until the simulation has run ``seconds`` on and the renderer has passed ``frames``: recordings are in
+    simulated time, and a loaded machine both simulates and renders below real time."""
+    t0 = console.state()["t"]
+    wait_state(console, lambda s: s["t"] - t0 >= seconds and console.frames_rendered() >= frames, IDLE_TIMEOUT_S,
+               f"{seconds} s simulated and {frames} frames rendered")

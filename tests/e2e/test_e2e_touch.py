@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 import pytest
-from browser import ImageCamera, Touch, wait_state
+from browser import ImageCamera, Touch, wait_idle
 
 TABLET = {"width": 1180, "height": 820}
 STILL_SPAN_S = 0.1  # simulated time over which a settled tool moves under still_m
@@ -257,8 +257,7 @@ def test_frames_keep_arriving(page, server):
     loaded machine the renderer is what slows, not the stream)."""
     shown = lambda: int(page.locator("[data-testid=view]").get_attribute("data-frames-shown"))  # noqa: E731
     first, first_rendered = shown(), server.frames_rendered()
-    wait_state(server, lambda _: server.frames_rendered() - first_rendered >= FRAMES_MADE, SETTLE_WALL_S,
-               f"the server to render {FRAMES_MADE} frames")
+    wait_idle(server, 0.0, first_rendered + FRAMES_MADE)
     painted, made = shown() - first, server.frames_rendered() - first_rendered
     assert painted >= made / 3, (painted, made)
 

@@ -9,10 +9,11 @@ import base64
 import av
 import cv2
 import numpy as np
+from browser import wait_idle
 from conftest import get_json, launch_server
 from mcap.reader import make_reader
 from test_record import drive, post, wait_finished
-from test_replay import fetch, wait_idle
+from test_replay import fetch
 
 from touchteleop.record import iter_messages
 

@@ -19,7 +19,7 @@ import urllib.request
 import cv2
 import numpy as np
 import pytest
-from browser import wait_state
+from browser import wait_idle
 from conftest import get_json, launch_server
 from test_record import drive, post, wait_finished
 
@@ -31,7 +31,6 @@ SAME_FRAME_MAX_DIFF = 4.0  # mean |diff| of 8-bit pixels: a JPEG decoded by two 
 TIMEOUT_MS = 20_000
 IDLE_S = 2.0  # simulated time recorded after the drag, so the recording is long enough to time its playback
 MIN_FRAMES = 30  # frames the recording holds at least, so scrubbing has somewhere to go
-IDLE_TIMEOUT_S = 60.0  # wall-clock bound on that idle, on a machine that simulates and renders below real time
 
 
 @pytest.fixture(scope="module")
@@ -48,14 +47,6 @@ def recorded(tmp_path_factory):
         post(server, "/api/record/stop")
         wait_finished(server, [name])
         yield server, tmp / "rec" / name
-
-
-def wait_idle(server, seconds: float, frames: int) -> None:
-    """Until the simulation has run ``seconds`` on and the renderer has passed ``frames``: the recording is in
-    simulated time, and a loaded machine both simulates and renders below real time."""
-    t0 = server.state()["t"]
-    wait_state(server, lambda s: s["t"] - t0 >= seconds and server.frames_rendered() >= frames, IDLE_TIMEOUT_S,
-               f"{seconds} s simulated and {frames} frames rendered")
 
 
 def server_state(recorded) -> dict:
@@ -174,7 +165,7 @@ def test_replay_shows_the_recorded_frame_and_state_when_scrubbed(page, recorded)
         assert diffs[k] < SAME_FRAME_MAX_DIFF, diffs
         assert diffs[k] == min(diffs.values()), diffs
         force = timeline.frames[k]["state"]["normal_force"]
-        near = {j: timeline.frames[j]["state"]["normal_force"] for j in range(max(0, k - 2), min(len(images), k + 3))}
+        near = {j: f["state"]["normal_force"] for j, f in enumerate(timeline.frames) if abs(j - k) <= 2}
         # the panel shows the recording (a miss names the frame and its neighbours' forces)...
         assert page.text_content("#hud-force") == f"{max(0.0, force):.1f} N", (k, near)
         assert page.is_visible("[data-testid=hud-replayed]")  # ...marked as replayed
